@@ -78,13 +78,9 @@ def criss_cross(xs: np.ndarray, zs: np.ndarray):
     return p, t
 
 
-def plow_mesh_arrays(h: float, grading: float, length: float, depth: float, tip: float = 1.0,
-                     tip_ratio: float = 8.0):
-    """Points and triangles of the plow domain [0, length] × [-depth, 0] (units of d).
-
-    Fine (spacing h) over the passive wedge and its band, 0 <= x <= 1.8, -min(depth, 1.2) <= z <= 0;
-    the tip depth z = -tip is always a grid line.
-    """
+def plow_grid(h: float, grading: float, length: float, depth: float, tip: float = 1.0, tip_ratio: float = 8.0):
+    """The grid lines (xs, zs) of the plow mesh (see :func:`plow_mesh_arrays`); the moving top
+    (:mod:`csplow.fem.surface`) moves the nodes of each column x = xs[i] vertically."""
     xs = graded_nodes(0.0, length, h, (0.0, 1.8), grading)
     zlo = -depth
     fine_lo = max(zlo, -1.2 * tip)
@@ -93,7 +89,17 @@ def plow_mesh_arrays(h: float, grading: float, length: float, depth: float, tip:
         zs = np.sort(np.append(zs[np.abs(zs + tip) > 0.3 * h], -tip))
     xs = tip_graded(xs, 0.0, h, tip_ratio)
     zs = tip_graded(zs, -tip, h, tip_ratio)
-    return criss_cross(xs, zs)
+    return xs, zs
+
+
+def plow_mesh_arrays(h: float, grading: float, length: float, depth: float, tip: float = 1.0,
+                     tip_ratio: float = 8.0):
+    """Points and triangles of the plow domain [0, length] × [-depth, 0] (units of d).
+
+    Fine (spacing h) over the passive wedge and its band, 0 <= x <= 1.8, -min(depth, 1.2) <= z <= 0;
+    the tip depth z = -tip is always a grid line.
+    """
+    return criss_cross(*plow_grid(h, grading, length, depth, tip, tip_ratio))
 
 
 def plow_mesh(h: float, grading: float = 4.0, length: float = 3.0, depth: float = 1.5, tip: float = 1.0,

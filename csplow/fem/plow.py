@@ -3,6 +3,9 @@
 Units inside: lengths d, speeds v, times d/v, stresses rho_s g d; converted to SI at the end.
 Each step: (1) solve the quasi-static flow for the current phi (warm start from the previous step),
 (2) carry phi with the step's face fluxes (CFL sub-steps), (3) record force, band angle, front.
+With ``fem.top = "moving"`` step (2) also moves the surface by the kinematic condition, moves the mesh
+(ALE, :mod:`csplow.fem.surface`), carries phi with the GCL-consistent fluxes and rebuilds the
+operators (and the one factorisation) on the moved mesh before the next solve.
 """
 
 from __future__ import annotations
@@ -103,10 +106,32 @@ def run(scene, out_dir=None, progress=False):
                        wall_friction=plate.wall_friction, tip_ratio=f.tip_refinement)
     law = Law.from_scene(scene)
     D = prob.disc
-    solver = ALG2(prob, law, r0=f.augmentation, relax=f.pressure_relaxation, p_floor=f.pressure_floor,
-                  tol=f.tolerance, max_iter=f.max_iterations, phi_ref=mat.phi0, delta=f.regularisation)
+
+    def make_solver(prob):
+        return ALG2(prob, law, r0=f.augmentation, relax=f.pressure_relaxation, p_floor=f.pressure_floor,
+                    tol=f.tolerance, max_iter=f.max_iterations, phi_ref=mat.phi0, delta=f.regularisation)
+
+    def make_filter(mesh):
+        return HelmholtzFilter(mesh, f.filter_length) if f.filter_length > 0 else (lambda x: x)
+
+    solver = make_solver(prob)
     tr = Transport(prob.mesh)
-    filt = HelmholtzFilter(prob.mesh, f.filter_length) if f.filter_length > 0 else (lambda x: x)
+    filt = make_filter(prob.mesh)
+    moving = f.top == "moving"
+    if moving:
+        from . import surface
+        from .mesh import plow_grid
+
+        mesh0 = prob.mesh
+        top = surface.MovingTop(*plow_grid(f.mesh_h, f.mesh_grading, f.domain_length, H, tip_ratio=f.tip_refinement),
+                                hinge=-1.0, h_max=scene.bed.spill_height / d)
+        if not np.array_equal(top.p_ref, mesh0.p):  # pragma: no cover - the grid and the mesh share plow_grid
+            raise SimulationError("fem: the moving top's grid does not match the plow mesh")
+        top_f = surface.top_facets(mesh0, top.top_nodes)
+        ale = surface.ALETransport(mesh0, top_f)
+        A_start = float(tr.area.sum())
+        acc_tot = {}
+        H_hist, t_remesh, nkin_tot = [top.h.copy()], 0.0, 0
     phi = np.full(D.nel, mat.phi0)
     state = solver.initial_state()
     # the march lags the yield pressure by one step (convex steps, see alg2); the initial state is
@@ -132,7 +157,7 @@ def run(scene, out_dir=None, progress=False):
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    writer = _Fields(prob, out, scene) if out is not None else None
+    writer = _Fields(prob, out, scene, moving=moving) if out is not None else None
     T, Xp, FX, FZ, TH, ETA = [], [], [], [], [], []
     iters, t_solve, t_point, t_trans, nsub_tot = [], 0.0, 0.0, 0.0, 0
     V_out = M_out = M_in = 0.0
@@ -175,9 +200,18 @@ def run(scene, out_dir=None, progress=False):
                 break
             t0 = time.perf_counter()
             Fl = D.face_fluxes(state["u"])
-            bnd = ~tr.interior
-            vol_out = dt * np.maximum(Fl[bnd], 0.0).sum()
-            phi_new, o, i, nsub = tr.advance(phi, Fl, dt, mat.phi0, f.cfl)
+            if moving:
+                phi_new, acc, nk = _moving_step(top, ale, top_f, prob, state["u"], Fl, phi, dt, mat.phi0, f.cfl)
+                for k_, v_ in acc.items():
+                    acc_tot[k_] = acc_tot.get(k_, 0.0) + v_
+                o, i, nsub = acc["out"], acc["in"], acc["n_sub"]
+                vol_out = acc["vol_out"] - acc["vol_in"]
+                nkin_tot += nk
+                H_hist.append(top.h.copy())
+            else:
+                bnd = ~tr.interior
+                vol_out = dt * np.maximum(Fl[bnd], 0.0).sum()
+                phi_new, o, i, nsub = tr.advance(phi, Fl, dt, mat.phi0, f.cfl)
             if not np.all(np.isfinite(phi_new)):
                 raise SimulationError(f"fem: phi became NaN at step {n}")
             V_out += vol_out
@@ -186,6 +220,20 @@ def run(scene, out_dir=None, progress=False):
             nsub_tot += nsub
             phi = phi_new
             t_trans += time.perf_counter() - t0
+            if moving:
+                # the operators and the factorisation on the moved mesh (same connectivity: the state,
+                # dof- and element-wise, carries over as it is)
+                t0 = time.perf_counter()
+                prob = PlowProblem(h=f.mesh_h, wall_friction=plate.wall_friction, mesh=top.mesh(like=mesh0))
+                D = prob.disc
+                lag = solver.lag_pressure
+                solver = make_solver(prob)
+                solver.lag_pressure = lag
+                if f.filter_length > 0:
+                    filt = make_filter(prob.mesh)
+                if writer is not None:
+                    writer.set_problem(prob)
+                t_remesh += time.perf_counter() - t0
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(F=f"{info['F_x']:.3f}", it=info["iterations"])
@@ -195,15 +243,38 @@ def run(scene, out_dir=None, progress=False):
         if writer is not None:
             writer.close()
     # net dilation of the material that passed the plate (units d^2 per d of travel)
-    area = tr.area.sum()
-    M_dom = np.sum(phi * tr.area)
-    dA = (V_out - M_out / mat.phi0) + (area - M_dom / mat.phi0)
+    if moving:
+        areas = ale.area(prob.mesh.p)
+        area = areas.sum()
+        M_dom = np.sum(phi * areas)
+        # net volume produced = growth of the domain + net volume that crossed the boundary (the same
+        # quantity as the fixed top's formula below, which assumes a constant domain)
+        dA = (area - A_start) + V_out
+    else:
+        area = tr.area.sum()
+        M_dom = np.sum(phi * tr.area)
+        dA = (V_out - M_out / mat.phi0) + (area - M_dom / mat.phi0)
     travel = T[-1] if T[-1] > 0 else np.nan
     dA_AP = dA / travel
     Fscale = rho_s * g * d**2 * W
     files = []
     if writer is not None:
         files = writer.finish(np.array(T) * d / v, np.array(FX) * Fscale)
+    extra_top = {}
+    cost_top = {}
+    if moving:
+        a_ = {k: float(v) for k, v in acc_tot.items() if k != "n_sub"}
+        extra_top = {
+            "surface_x_d": top.xs.tolist(), "surface_h_d": top.h.tolist(),
+            "surface_h_history_d": [hh.tolist() for hh in H_hist], "surface_h_max_d": float(top.h.max()),
+            "spill_height_d": top.h_max,
+            # solid (units d^2 per unit width, phi x area) that crossed the moving surface
+            "spilled_solid_d2": a_.get("spill", 0.0), "top_solid_out_d2": a_.get("top_out", 0.0),
+            "top_solid_in_d2": a_.get("top_in", 0.0), "top_volume_out_d2": a_.get("vol_top_out", 0.0),
+            "top_volume_in_d2": a_.get("vol_top_in", 0.0), "spilled_volume_d2": a_.get("vol_spill", 0.0),
+            "solid_in_d2": M_in, "domain_area_change_d2": float(area - A_start),
+        }
+        cost_top = {"remesh_seconds": t_remesh, "kinematic_substeps": nkin_tot}
     res = RunResult(
         model="fem", scene=scene, t=np.array(T) * d / v, x=np.array(Xp) * d,
         F_x=np.array(FX) * Fscale, F_z=np.array(FZ) * Fscale, theta_deg=np.array(TH),
@@ -212,27 +283,42 @@ def run(scene, out_dir=None, progress=False):
               "steps": len(T), "newton_iterations": int(np.sum(iters)), "nonlinear_iterations": int(np.sum(iters)),
               "nonlinear_method": "alg2", "dofs": int(D.nu + D.np_), "elements": int(D.nel),
               "assembly_seconds": solver.setup_seconds, "solve_seconds": t_solve,
-              "pointwise_seconds": t_point, "transport_seconds": t_trans, "transport_substeps": nsub_tot},
+              "pointwise_seconds": t_point, "transport_seconds": t_trans, "transport_substeps": nsub_tot,
+              **cost_top},
         extra={"iterations_per_step": iters, "band_threshold_v": f.band_threshold, "phi_final_range":
                [float(phi.min()), float(phi.max())], "mean_phi_final": float(M_dom / area),
                "force_scale_N": Fscale, "domain_d": [prob.length, prob.depth],
-               "free_surface": f.free_surface, "initial_outer_updates": outer0,
-               "solid_mass_balance_defect": float(abs(M_dom - M_start - M_in + M_out) / M_start)},
+               "top": f.top, "initial_outer_updates": outer0,
+               "solid_mass_balance_defect": float(abs(M_dom - M_start - M_in + M_out) / M_start), **extra_top},
         files=files,
     )
     return res
 
 
+def _moving_step(top, ale, top_f, prob, u, Fl, phi, dt, phi_in, cfl):
+    """One ALE step of the moving top: kinematic surface update (spill cap), node motion, transport.
+    Returns (phi_new, accounting, kinematic sub-steps); ``top.h`` holds the new surface."""
+    from .surface import spill_facets
+
+    _, _, nk, capped = top.advance_surface(prob.disc, u, dt)
+    p0, p1 = prob.mesh.p, top.points()
+    spf = spill_facets(prob.mesh, top.top_nodes, capped, top_f)
+    phi_new, acc = ale.advance(phi, Fl, dt, p0, p1, phi_in, cfl, spf)
+    return phi_new, acc, nk
+
+
 class _Fields:
     """XDMF time series (meshio) of u, p, phi, gamma_dot, mu_eff, I; PNG snapshots; the space-time strip."""
 
-    def __init__(self, prob, out, scene):
+    def __init__(self, prob, out, scene, moving=False):
         import meshio
 
         self.prob, self.out, self.scene = prob, out, scene
         self.d = scene.plate.depth
         m = prob.mesh
         self.points = np.vstack([m.p, np.zeros(m.p.shape[1])]).T * self.d
+        # moving top: the XDMF keeps the first mesh and carries the nodes' vertical displacement
+        self.moving, self.z_ref = moving, m.p[1].copy()
         self.cells = [("triangle", m.t.T.astype(np.int64))]
         self.path = out / "fem_fields.xdmf"
         import contextlib
@@ -262,8 +348,17 @@ class _Fields:
         scale_p = sc.material.grain_density * sc.bed.gravity * self.d
         cd = {"p": [pel * scale_p], "phi": [phi], "gamma_dot": [gd * v / self.d], "mu_eff": [mu], "I": [I],
               "speed_lab": [speed * v]}
-        self.writer.write_data(t * self.d / v, point_data={"u": U}, cell_data=cd)
+        pdata = {"u": U}
+        if self.moving:
+            pdata["mesh_dz"] = (prob.mesh.p[1] - self.z_ref) * self.d
+        self.writer.write_data(t * self.d / v, point_data=pdata, cell_data=cd)
         self._png(t, phi, speed)
+
+    def set_problem(self, prob):
+        """The moved mesh (moving top): snapshots use its nodes; the strip keeps its elements."""
+        self.prob = prob
+        m = prob.mesh
+        self._png_points = np.vstack([m.p, np.zeros(m.p.shape[1])]).T * self.d
 
     def _png(self, t, phi, speed):
         import os
@@ -273,8 +368,8 @@ class _Fields:
 
         prob = self.prob
         cells = np.hstack([np.full((prob.mesh.t.shape[1], 1), 3), prob.mesh.t.T]).ravel()
-        grid = pv.UnstructuredGrid(cells, np.full(prob.mesh.t.shape[1], pv.CellType.TRIANGLE),
-                                   self.points / self.d)
+        xyz = getattr(self, "_png_points", self.points)
+        grid = pv.UnstructuredGrid(cells, np.full(prob.mesh.t.shape[1], pv.CellType.TRIANGLE), xyz / self.d)
         grid.cell_data["phi"] = phi
         grid.cell_data["speed"] = speed
         name = self.out / f"fem_snapshot_{len(self.pngs):03d}.png"

@@ -48,8 +48,10 @@ SETTINGS: dict[str, Field] = {
                              low=0.0, low_open=True),
     "band_threshold": Field(float, 0.1, "v", "lab-frame speed above which material counts as flowing "
                             "(band angle theta and flow front eta)", low=1e-4, high=0.9),
-    "free_surface": Field(str, "fixed", "", "top boundary: 'fixed' (flat traction-free top through "
-                          "which lifted material leaves)", choices=("fixed",)),
+    "top": Field(str, "fixed", "", "top boundary: 'fixed' (flat traction-free top z = 0; material lifted "
+                 "through it leaves the plane) or 'moving' (ALE: a traction-free surface h(x, t) moved by the "
+                 "kinematic condition, capped at bed.spill_height, the excess leaving the plane; operators "
+                 "rebuilt every step; see docs/fem.md 'Free surface')", choices=("fixed", "moving")),
     "max_steps": Field(int, 0, "", "stop after this many steps (0 = whole drag distance); for quick runs",
                        low=0),
 }
