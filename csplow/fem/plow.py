@@ -131,7 +131,7 @@ def run(scene, out_dir=None, progress=False):
         ale = surface.ALETransport(mesh0, top_f)
         A_start = float(tr.area.sum())
         acc_tot = {}
-        H_hist, t_remesh, nkin_tot = [top.h.copy()], 0.0, 0
+        H_hist, t_remesh, nkin_tot, n_refactor = [top.h.copy()], 0.0, 0, 0
     phi = np.full(D.nel, mat.phi0)
     state = solver.initial_state()
     # the march lags the yield pressure by one step (convex steps, see alg2); the initial state is
@@ -229,6 +229,7 @@ def run(scene, out_dir=None, progress=False):
                 lag = solver.lag_pressure
                 solver = make_solver(prob)
                 solver.lag_pressure = lag
+                n_refactor += _checked_factorisation(solver, n)
                 if f.filter_length > 0:
                     filt = make_filter(prob.mesh)
                 if writer is not None:
@@ -274,7 +275,8 @@ def run(scene, out_dir=None, progress=False):
             "top_volume_in_d2": a_.get("vol_top_in", 0.0), "spilled_volume_d2": a_.get("vol_spill", 0.0),
             "solid_in_d2": M_in, "domain_area_change_d2": float(area - A_start),
         }
-        cost_top = {"remesh_seconds": t_remesh, "kinematic_substeps": nkin_tot}
+        cost_top = {"remesh_seconds": t_remesh, "kinematic_substeps": nkin_tot,
+                    "superlu_refactorisations": n_refactor}
     res = RunResult(
         model="fem", scene=scene, t=np.array(T) * d / v, x=np.array(Xp) * d,
         F_x=np.array(FX) * Fscale, F_z=np.array(FZ) * Fscale, theta_deg=np.array(TH),
@@ -293,6 +295,52 @@ def run(scene, out_dir=None, progress=False):
         files=files,
     )
     return res
+
+
+class _SuperLU:
+    """SuperLU factors with the interface of :class:`csplow.fem.linalg.Factorised` (``solve``, ``A``)."""
+
+    def __init__(self, A):
+        from scipy.sparse.linalg import splu
+
+        self.A, self.solves = A, 0
+        t0 = time.perf_counter()
+        self._lu = splu(A.tocsc())
+        self.factor_seconds = time.perf_counter() - t0
+
+    def solve(self, b):
+        self.solves += 1
+        return self._lu.solve(b)
+
+    def free(self):
+        pass
+
+
+def _checked_factorisation(solver, step, tol=1e-8):
+    """Check the saddle-point factorisation of a rebuilt ALG2 with one random right-hand side; where its
+    relative residual exceeds ``tol``, replace it by SuperLU. Returns 1 when it did, else 0.
+
+    Why: on some moved meshes PARDISO with the settings of :mod:`csplow.fem.linalg` returns a factorisation
+    whose solves have relative residuals of 10-10^3 (perturbed pivots), and ALG2 then diverges within a few
+    iterations (found with the moving top at h = 0.125 d; see docs/fem.md 'Free surface')."""
+    fact = solver.solver.fact
+    K = fact.A
+    b = np.random.default_rng(step).standard_normal(K.shape[0])
+
+    def resid(f):
+        x = f.solve(b)
+        f.solves -= 1
+        return float(np.linalg.norm(K @ x - b) / np.linalg.norm(b))
+
+    if resid(fact) <= tol:
+        return 0
+    fact.free()
+    lu = _SuperLU(K)
+    if not resid(lu) <= tol:  # pragma: no cover - SuperLU has been accurate on every such mesh
+        raise SimulationError(f"fem: the saddle-point factorisation on the moved mesh of step {step} is inaccurate "
+                              "with PARDISO and SuperLU alike")
+    solver.solver.fact = lu
+    return 1
 
 
 def _moving_step(top, ale, top_f, prob, u, Fl, phi, dt, phi_in, cfl):

@@ -157,3 +157,21 @@ def test_spill_cap_bounds_the_surface_and_counts_what_leaves():
         if np.ptp(phi0) == 0.0:
             assert np.max(np.abs(phi - 0.6)) < 1e-13
             assert spilled == pytest.approx(0.6 * 1.0 * (nsteps * dt - hsp / w), rel=1e-12)
+
+
+def test_moving_top_plow_runs_and_conserves_solid():
+    """The plow with fem.top = "moving" (coarsest mesh, 1 step): the surface rises ahead of the plate,
+    stays at or below the spill height, is undisturbed at the inflow end, and the solid balance
+    (domain + what left - what entered, the spill included) closes to round-off."""
+    from csplow import load_scene
+    from csplow.fem import run
+
+    sc = load_scene("paper-bulk").with_values({"model": "fem", "fem.mesh_h": 0.25, "fem.max_steps": 1,
+                                               "fem.initial_outer": 2, "fem.top": "moving"})
+    r = run(sc)
+    ex = r.extra
+    h = np.array(ex["surface_h_d"])
+    assert ex["top"] == "moving" and len(ex["surface_h_history_d"]) == 2
+    assert h.max() > 0.05 and h.max() <= sc.bed.spill_height / sc.plate.depth + 1e-15 and h[-1] == 0.0
+    assert ex["solid_mass_balance_defect"] < 1e-12
+    assert np.isfinite(r.delta_A_over_AP) and np.all(np.isfinite(r.F_x)) and r.cost["remesh_seconds"] > 0
