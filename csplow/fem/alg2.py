@@ -173,9 +173,8 @@ class ALG2:
         u, p, q, lam = state["u"], state["p"], state["q"], state["lam"]
         lam_b, s_b, gd, py = state["lam_b"], state["s_b"], state["gd"], state["py"]
         pn = state.get("pn", np.zeros(lam_b.shape))
-        if self.lag_pressure:
-            om = 0.0  # yield pressure and wall normal stress held during the step (updated after it)
-        om = self.relax
+        # lag_pressure: yield pressure and wall normal stress held during the step (updated after it)
+        om = 0.0 if self.lag_pressure else self.relax
         aa = Anderson(self.anderson) if self.anderson else None
         sw = np.sqrt(D.w)
         sr = np.sqrt(r)

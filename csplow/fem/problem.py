@@ -35,7 +35,7 @@ class PlowProblem:
             np.abs(x[0] - L) < eps)
         self.plate_x = D.dofs_where(on_plate, 0)
         self.plate_z = D.dofs_where(on_plate, 1)
-        rig_x = D.dofs_where(rigid, 0) if True else None
+        rig_x = D.dofs_where(rigid, 0)
         rig_z = D.dofs_where(rigid, 1)
         # the toe's dofs belong to both sets: u_x = 0 from the plate, u_z = 0 from the rigid bed
         toe = np.flatnonzero((np.abs(D.ub.doflocs[0]) < eps) & (np.abs(D.ub.doflocs[1] + 1.0) < eps))
