@@ -73,7 +73,8 @@ class DiskSystem:
         self.mu_plate = float(mu_plate)
         self.dt = float(dt)
         if check_dt:
-            units.check_time_step(self.dt, self.kn, float(d.min()))
+            frictional = max(self.mu, self.mu_wall, self.mu_plate) > 0
+            units.check_time_step(self.dt, self.kn, float(d.min()), kt=self.kt if frictional else 0.0)
         self.g = float(g)
         self.gx = float(gx)
         self.skin = float(skin)

@@ -51,7 +51,8 @@ def _params(scene):
     if math.isinf(tc_min):
         tc_min = math.pi / math.sqrt(kn / (0.5 * m_min))
     dt = tc_min / dem.dt_safety
-    units.check_time_step(dt, kn, d_min)
+    # every DEM plow has frictional grains (prep and run), so the frictional limit applies
+    units.check_time_step(dt, kn, d_min, kt=dem.kt_over_kn * kn)
     return gu, kn, gn, dt
 
 

@@ -80,21 +80,31 @@ def restitution(kn: float, gn: float, meff: float) -> float:
     return 0.0 if math.isinf(tc) else math.exp(-0.5 * gn * tc)
 
 
-def stability_limit(kn: float, d_min: float) -> float:
-    """Largest stable time step 2/(sqrt(3) omega0,min), omega0,min^2 = kn/m_eff(two smallest grains)."""
+def stability_limit(kn: float, d_min: float, kt: float = 0.0) -> float:
+    """Largest stable time step 2/(sqrt(3) omega0,min) / sqrt(1 + 3 kt/kn), omega0,min^2 = kn/m_eff.
+
+    omega0 is the normal frequency of the two smallest grains; sqrt(3) is the hexagonal crystal's top
+    mode (three contacts per axis). A frictional contact (pass its tangential stiffness ``kt``; 0 for
+    frictionless grains, whose tangential spring never acts) adds a tangential mode of stiffness kt whose
+    inverse effective mass is 3/m_eff (translation plus the two rotations, I = m r^2/2), so by
+    Gershgorin the top frequency is at most sqrt(1 + 3 kt/kn) times the normal one. The bound is
+    conservative: validation/stability_map.py measured the crystal with mu = 0.5, kt = 2/7 kn stable
+    at 0.93 of the frictionless limit and unstable from 0.95; the bound refuses from 0.73.
+    """
     m_min = math.pi * d_min**2 / 4.0
-    return 2.0 / (math.sqrt(3.0) * math.sqrt(kn / (0.5 * m_min)))
+    return 2.0 / (math.sqrt(3.0) * math.sqrt(kn / (0.5 * m_min))) / math.sqrt(1.0 + 3.0 * kt / kn)
 
 
-def check_time_step(dt: float, kn: float, d_min: float, key: str = "dem.dt_safety") -> None:
+def check_time_step(dt: float, kn: float, d_min: float, key: str = "dem.dt_safety", kt: float = 0.0) -> None:
     """Refuse a time step beyond :func:`stability_limit` (InputError naming the key and the range)."""
-    lim = stability_limit(kn, d_min)
+    lim = stability_limit(kn, d_min, kt)
     if not dt > 0 or dt > lim:
         m_min = math.pi * d_min**2 / 4.0
         tc = math.pi / math.sqrt(kn / (0.5 * m_min))
+        fr = f", kt = {kt:g} (frictional: / sqrt(1 + 3 kt/kn))" if kt > 0 else ""
         raise InputError(
             f"{key}: time step dt = {dt:.4g} (grain units) is beyond the contact-stability limit "
-            f"{lim:.4g} = 2/(sqrt(3) omega0) for kn = {kn:g} and the smallest grain d = {d_min:g}; "
+            f"{lim:.4g} = 2/(sqrt(3) omega0) for kn = {kn:g}{fr} and the smallest grain d = {d_min:g}; "
             f"allowed: dt <= {lim:.4g}, i.e. dt_safety >= {tc / lim:.3g} (t_c,min = {tc:.4g})"
         )
 

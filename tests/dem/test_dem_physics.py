@@ -182,9 +182,22 @@ def test_plate_force_equals_momentum_transferred():
 
 def test_time_step_beyond_stability_limit_is_refused():
     lim = units.stability_limit(KN, 0.83)
-    DiskSystem([0.83, 1.0], [0, 2], [0, 0], kn=KN, dt=0.99 * lim)
+    DiskSystem([0.83, 1.0], [0, 2], [0, 0], kn=KN, mu=0.0, dt=0.99 * lim)
     with pytest.raises(InputError, match=r"dt_safety >= "):
-        DiskSystem([0.83, 1.0], [0, 2], [0, 0], kn=KN, dt=1.01 * lim)
+        DiskSystem([0.83, 1.0], [0, 2], [0, 0], kn=KN, mu=0.0, dt=1.01 * lim)
+
+
+def test_frictional_grains_get_the_lower_stability_limit():
+    """With friction the tangential-rotational mode adds stiffness 3 kt (Gershgorin bound, units.py):
+    the limit is the frictionless one / sqrt(1 + 3 kt/kn) = 0.734 of it for kt = 2/7 kn, and a step
+    between the two is accepted without friction and refused with it."""
+    kt = 2.0 / 7.0 * KN
+    assert units.stability_limit(KN, 0.83, kt) / units.stability_limit(KN, 0.83) == pytest.approx(
+        1.0 / math.sqrt(1.0 + 6.0 / 7.0), rel=1e-12)
+    dt = 0.8 * units.stability_limit(KN, 0.83)
+    DiskSystem([0.83, 1.0], [0, 2], [0, 0], kn=KN, mu=0.0, dt=dt)
+    with pytest.raises(InputError, match=r"frictional"):
+        DiskSystem([0.83, 1.0], [0, 2], [0, 0], kn=KN, kt=kt, mu=0.5, dt=dt)
 
 
 def test_scene_with_too_large_step_is_refused():
