@@ -3,7 +3,7 @@
     python validation/fem_sweep.py [--quick] [--phi0 0.58 0.59 ...]
 
 --quick: coarse mesh (h = 0.1 d), 2 plate depths of drag; default: the scene's [fem] defaults and
-4 plate depths. Writes docs/figures/fem_sweep.md (table) and docs/figures/fem_sweep.png.
+8 plate depths (the force wanders over ~2 d at fixed phi0, so the second-half mean needs 4 d). Writes docs/figures/fem_sweep.{md,json,png} (--quick: fem_sweep_quick.*).
 Forces are reported as F / (rho g W d^2) with rho = phi0 rho_s, the mean over the second half.
 """
 
@@ -21,10 +21,10 @@ from csplow.fem import run
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def one(phi0, quick):
+def one(phi0, quick, distance=None):
     sc = load_scene("paper-bulk")
     d = sc.plate.depth
-    ch = {"model": "fem", "material.phi0": phi0, "drag.distance": (2.0 if quick else 4.0) * d}
+    ch = {"model": "fem", "material.phi0": phi0, "drag.distance": (distance or (2.0 if quick else 8.0)) * d}
     if quick:
         ch.update({"fem.mesh_h": 0.1, "fem.time_step": 0.05})
     sc = sc.with_values(ch)
@@ -45,10 +45,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--phi0", type=float, nargs="+", default=[0.58, 0.59, 0.60, 0.603, 0.61, 0.62])
+    ap.add_argument("--distance", type=float, default=None, help="drag distance in d (default 8; quick 2)")
     a = ap.parse_args(argv)
     rows = []
     for phi0 in a.phi0:
-        r = one(phi0, a.quick)
+        r = one(phi0, a.quick, a.distance)
         rows.append(r)
         print(json.dumps(r), flush=True)
     lines = ["| phi0 | F/(rho g W d^2) (mean, 2nd half) | std | Delta A / A_P | theta [deg] | steps | ALG2 its | s |",
@@ -60,8 +61,10 @@ def main(argv=None):
             lines.append(f"| {r['phi0']:.3f} | {r['F_mean']:.3f} | {r['F_std']:.3f} | {r['dA_AP']:+.4f} | "
                          f"{r['theta_mean']:.1f} | {r['steps']} | {r['iterations']} | {r['seconds']:.0f} |")
     mode = "quick" if a.quick else "default"
+    stem = "fem_sweep_quick" if a.quick else "fem_sweep"  # --quick never overwrites the full results
     (ROOT / "docs" / "figures").mkdir(parents=True, exist_ok=True)
-    (ROOT / "docs" / "figures" / "fem_sweep.md").write_text(
+    (ROOT / "docs" / "figures" / f"{stem}.json").write_text(json.dumps(rows, indent=1))
+    (ROOT / "docs" / "figures" / f"{stem}.md").write_text(
         f"FEM phi0 sweep ({mode} mode, `python validation/fem_sweep.py{' --quick' if a.quick else ''}`)\n\n"
         + "\n".join(lines) + "\n")
     ok = [r for r in rows if "error" not in r]
@@ -74,15 +77,16 @@ def main(argv=None):
         ph = [r["phi0"] for r in ok]
         fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
         ax[0].errorbar(ph, [r["F_mean"] for r in ok], yerr=[r["F_std"] for r in ok], marker="o")
-        ax[0].set_xlabel("phi0")
-        ax[0].set_ylabel("F / (rho g W d^2)")
+        ax[0].set_xlabel(r"$\phi_0$")
+        ax[0].set_ylabel(r"$\langle F\rangle / \rho g W d^2$")
         ax[1].plot(ph, [r["dA_AP"] for r in ok], "o-")
         ax[1].axhline(0, color="k", lw=0.5)
-        ax[1].axvline(0.603, color="r", lw=0.5, ls="--")
-        ax[1].set_xlabel("phi0")
-        ax[1].set_ylabel("Delta A / A_P")
+        ax[1].axvline(load_scene("paper-bulk").material.phi_c, color="r", lw=0.5, ls="--", label=r"$\phi_c$")
+        ax[1].legend()
+        ax[1].set_xlabel(r"$\phi_0$")
+        ax[1].set_ylabel(r"$\Delta A / A_P$")
         fig.tight_layout()
-        fig.savefig(ROOT / "docs" / "figures" / "fem_sweep.png", dpi=110)
+        fig.savefig(ROOT / "docs" / "figures" / f"{stem}.png", dpi=150)
     print("\n".join(lines))
 
 

@@ -14,8 +14,9 @@ under q = D'(u), div u = g (dilatancy), with the yield stress taken from the cur
 No regularisation: rigid zones are exactly rigid, the yield surface is exact (tau = mu_eff p).
 The tension cut-off is p+ = max(p, p_floor) in tau. The wall friction is a boundary multiplier of
 the same kind (slip s_b, traction lambda_b, |lambda_b| <= mu_w sigma_n).
-Converged: ||D'(u) - q|| / ||D'(u)|| < tol and the plate force changes by less than tol (relative)
-over the last 50 iterations.
+Converged: ||D'(u) - q|| / ||D'(u)|| < tol and the plate force drifts by less than tol (relative)
+per 50 iterations, measured over the last 10 (5 x the change in 10 iterations: a warm-started step
+needs 20 iterations at least, not 60).
 The yield pressure is the vertex average of the element-mean pressure ('smooth'), relaxed by
 ``relax`` per iteration: with the raw P1DG pressure the fixed point in p has a period-2 cycle
 (band elements flip rigid at p > 0 <-> fluid at p < 0), with element means it stalls at 1e-3.
@@ -140,7 +141,7 @@ class ALG2:
         if problem.wall_friction > 0:
             A = A + problem.plate_uzT_w @ (sp.diags(self.rb.ravel()) @ problem.plate_uz_op)
         self.A = A.tocsr()
-        self.solver = SaddleSolver(self.A, D.B, problem.dirichlet)
+        self.solver = SaddleSolver(self.A, D.B, problem.dirichlet, refinement=0)
         self.setup_seconds = time.perf_counter() - t0
         self.p_floor, self.tol, self.max_iter, self.relax = p_floor, tol, max_iter, relax
         self.pmode, self.delta, self.anderson = pmode, float(delta), int(anderson)
@@ -252,7 +253,7 @@ class ALG2:
                     np.sqrt(np.sum(D.w * (s_u**2).sum(0))), 1e-30)
                 Fx, Fz = self.force(u, p, q, lam, f_body)
                 F_hist.append(Fx)
-                dF = (abs(F_hist[-1] - F_hist[-6]) / max(abs(Fx), 1e-30)) if len(F_hist) > 5 else np.inf
+                dF = 5.0 * abs(F_hist[-1] - F_hist[-2]) / max(abs(Fx), 1e-30) if len(F_hist) > 1 else np.inf
                 hist.append((it, res, dF, Fx))
                 if callback is not None:
                     callback(it, res, dF, Fx)

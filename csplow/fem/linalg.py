@@ -14,7 +14,7 @@ class Factorised:
     Falls back to SuperLU when pypardiso is not importable.
     """
 
-    def __init__(self, A: sp.spmatrix):
+    def __init__(self, A: sp.spmatrix, refinement: int = 2):
         A = sp.csr_matrix(A)
         A.sort_indices()
         self.A = A
@@ -26,7 +26,9 @@ class Factorised:
             # saddle-point systems: MKL's defaults (iparm(1) = 0) lose accuracy on the zero pressure
             # block (the Stokes MMS stalls at 1e-2); explicit scaling + weighted matching (11, 13),
             # METIS ordering (2), a 1e-8 pivot perturbation (10) and 2 steps of iterative refinement (8) fix it.
-            for i, val in ((1, 1), (2, 2), (8, 2), (10, 8), (11, 1), (13, 1)):
+            # Each refinement step is one more back-substitution: the ALG2 iterations, which need far
+            # less than the 1e-13 residual that 2 steps reach, ask for none (1e-7, 2.4x faster solves).
+            for i, val in ((1, 1), (2, 2), (8, int(refinement)), (10, 8), (11, 1), (13, 1)):
                 self._ps.set_iparm(i, val)
             self._ps.factorize(A)
             self._lu = None
@@ -58,7 +60,7 @@ class SaddleSolver:
     One factorisation; ``solve`` takes the right-hand sides and the Dirichlet values.
     """
 
-    def __init__(self, A, B, dirichlet: np.ndarray, penalty_pressure: float = 0.0, Mp=None):
+    def __init__(self, A, B, dirichlet: np.ndarray, penalty_pressure: float = 0.0, Mp=None, refinement: int = 2):
         nu = A.shape[0]
         self.nu, self.np_ = nu, B.shape[0]
         mask = np.ones(nu, dtype=bool)
@@ -75,7 +77,7 @@ class SaddleSolver:
         if penalty_pressure:
             C = -penalty_pressure * Mp
         K = sp.bmat([[Aff, -Bf.T], [-Bf, C]], format="csr")
-        self.fact = Factorised(K)
+        self.fact = Factorised(K, refinement=refinement)
 
     def solve(self, f: np.ndarray, G: np.ndarray, u_dir: np.ndarray):
         """f: velocity load (nu,), G: int g s_k (np,), u_dir: values at the Dirichlet dofs."""

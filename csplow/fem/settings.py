@@ -37,8 +37,8 @@ SETTINGS: dict[str, Field] = {
                           "(the local yield stress over the rate scale)", low=1e-3, high=1e3),
     "pressure_floor": Field(float, 0.0, "rho g d", "no-tension cut-off: the yield stress uses "
                             "max(p, floor) (0 = plain tension cut-off, p >= 0)", low=0.0, high=0.1),
-    "tolerance": Field(float, 1e-2, "", "nonlinear tolerance: relative residual ||D'(u) - q|| / ||D'(u)|| "
-                       "and relative force change per 10 iterations", low=1e-10, high=0.1),
+    "tolerance": Field(float, 1e-3, "", "nonlinear tolerance: relative residual ||D'(u) - q|| / ||D'(u)|| "
+                       "and relative drift of the plate force per 50 iterations (from the last 10)", low=1e-10, high=0.1),
     "max_iterations": Field(int, 2000, "", "most nonlinear iterations per step", low=1, high=1000000),
     "cfl": Field(float, 0.5, "", "Courant number of the explicit upwind transport of phi "
                  "(sub-steps are taken when a step would exceed it)", low=0.0, low_open=True, high=1.0),
