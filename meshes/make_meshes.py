@@ -19,6 +19,11 @@ from csplow.fem.mesh import plow_mesh_arrays  # noqa: E402
 HERE = Path(__file__).resolve().parent
 SERIES = {
     # name: (h, grading, length, depth, tip_ratio) in plate depths
+    # the plow's default domain (moving top): 4.5 d x 1.5 d
+    "plow_L4.5_h0.1": (0.1, 4.0, 4.5, 1.5, 8.0),
+    "plow_L4.5_h0.07": (0.07, 4.0, 4.5, 1.5, 8.0),
+    "plow_L4.5_h0.05": (0.05, 4.0, 4.5, 1.5, 8.0),
+    # the fixed top's domain, 3 d x 1.5 d (the benchmark's series)
     "plow_h0.1": (0.1, 4.0, 3.0, 1.5, 8.0),
     "plow_h0.07": (0.07, 4.0, 3.0, 1.5, 8.0),
     "plow_h0.05": (0.05, 4.0, 3.0, 1.5, 8.0),

@@ -1,9 +1,10 @@
 """phi0 sweep of the FEM plow (paper-bulk scene): mean force, net dilation, band angle vs phi0.
 
-    python validation/fem_sweep.py [--quick] [--phi0 0.58 0.59 ...]
+    python validation/fem_sweep.py [--quick] [--phi0 0.58 0.59 ...] [--distance 4] [--top fixed]
 
 --quick: coarse mesh (h = 0.1 d), 2 plate depths of drag; default: the scene's [fem] defaults and
-8 plate depths (the force wanders over ~2 d at fixed phi0, so the second-half mean needs 4 d). Writes docs/figures/fem_sweep.{md,json,png} (--quick: fem_sweep_quick.*).
+8 plate depths (the force wanders over ~2 d at fixed phi0, so the second-half mean needs 4 d). Writes docs/figures/fem_sweep.{md,json,png}
+(--quick: fem_sweep_quick.*; --top fixed: fem_sweep_fixed.*, the other top than the default moving one).
 Forces are reported as F / (rho g W d^2) with rho = phi0 rho_s, the mean over the second half.
 """
 
@@ -21,10 +22,12 @@ from csplow.fem import run
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def one(phi0, quick, distance=None):
+def one(phi0, quick, distance=None, top=None):
     sc = load_scene("paper-bulk")
     d = sc.plate.depth
     ch = {"model": "fem", "material.phi0": phi0, "drag.distance": (distance or (2.0 if quick else 8.0)) * d}
+    if top:
+        ch["fem.top"] = top
     if quick:
         ch.update({"fem.mesh_h": 0.1, "fem.time_step": 0.05})
     sc = sc.with_values(ch)
@@ -46,10 +49,11 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--phi0", type=float, nargs="+", default=[0.58, 0.59, 0.60, 0.603, 0.61, 0.62])
     ap.add_argument("--distance", type=float, default=None, help="drag distance in d (default 8; quick 2)")
+    ap.add_argument("--top", choices=("fixed", "moving"), default=None, help="fem.top (default: the scene's)")
     a = ap.parse_args(argv)
     rows = []
     for phi0 in a.phi0:
-        r = one(phi0, a.quick, a.distance)
+        r = one(phi0, a.quick, a.distance, a.top)
         rows.append(r)
         print(json.dumps(r), flush=True)
     lines = ["| phi0 | F/(rho g W d^2) (mean, 2nd half) | std | Delta A / A_P | theta [deg] | steps | ALG2 its | s |",
@@ -62,10 +66,13 @@ def main(argv=None):
                          f"{r['theta_mean']:.1f} | {r['steps']} | {r['iterations']} | {r['seconds']:.0f} |")
     mode = "quick" if a.quick else "default"
     stem = "fem_sweep_quick" if a.quick else "fem_sweep"  # --quick never overwrites the full results
+    if a.top == "fixed":
+        stem += "_fixed"
     (ROOT / "docs" / "figures").mkdir(parents=True, exist_ok=True)
     (ROOT / "docs" / "figures" / f"{stem}.json").write_text(json.dumps(rows, indent=1))
     (ROOT / "docs" / "figures" / f"{stem}.md").write_text(
-        f"FEM phi0 sweep ({mode} mode, `python validation/fem_sweep.py{' --quick' if a.quick else ''}`)\n\n"
+        f"FEM phi0 sweep ({mode} mode, `python validation/fem_sweep.py{' --quick' if a.quick else ''}"
+        f"{f' --distance {a.distance:g}' if a.distance else ''}{f' --top {a.top}' if a.top else ''}`)\n\n"
         + "\n".join(lines) + "\n")
     ok = [r for r in rows if "error" not in r]
     if ok:

@@ -6,18 +6,26 @@ import time
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.linalg import splu
 
 
 class Factorised:
     """LU (PARDISO, real unsymmetric) of a sparse matrix; ``solve(b)`` re-uses the factors.
 
-    Falls back to SuperLU when pypardiso is not importable.
+    Every factorisation is checked with one random right-hand side: where the relative residual of
+    the solve exceeds ``check`` (1e-6), iterative refinement is switched on (2 steps); where it still
+    does, the factors are replaced by SuperLU's. ``fallback`` says which was needed (None, "refinement",
+    "superlu"), ``residual`` what the final check measured. Why: PARDISO's perturbed pivots (iparm 10)
+    need the refinement on some meshes — without it, solves on the plow's 4.5 d domain at h = 0.125 d had
+    residuals of order 1 and ALG2 diverged at once, and on some moved meshes even 2 steps left residuals
+    of 10-10^3. Falls back to SuperLU when pypardiso is not importable.
     """
 
-    def __init__(self, A: sp.spmatrix, refinement: int = 2):
+    def __init__(self, A: sp.spmatrix, refinement: int = 2, check: float = 1e-6):
         A = sp.csr_matrix(A)
         A.sort_indices()
         self.A = A
+        self.fallback, self.solves = None, 0
         t0 = time.perf_counter()
         try:
             import pypardiso
@@ -27,18 +35,33 @@ class Factorised:
             # block (the Stokes MMS stalls at 1e-2); explicit scaling + weighted matching (11, 13),
             # METIS ordering (2), a 1e-8 pivot perturbation (10) and 2 steps of iterative refinement (8) fix it.
             # Each refinement step is one more back-substitution: the ALG2 iterations, which need far
-            # less than the 1e-13 residual that 2 steps reach, ask for none (1e-7, 2.4x faster solves).
+            # less than the 1e-13 residual that 2 steps reach, ask for none (1e-7, 2.4x faster solves)
+            # unless the check below finds the factors need it.
             for i, val in ((1, 1), (2, 2), (8, int(refinement)), (10, 8), (11, 1), (13, 1)):
                 self._ps.set_iparm(i, val)
             self._ps.factorize(A)
             self._lu = None
         except ImportError:  # pragma: no cover - pypardiso is a dependency on x86_64
-            from scipy.sparse.linalg import splu
-
             self._ps = None
             self._lu = splu(A.tocsc())
+        self.residual = self._check_residual() if check else None
+        if check and self._ps is not None and not self.residual <= check:
+            if refinement < 2:
+                self._ps.set_iparm(8, 2)
+                self.fallback = "refinement"
+                self.residual = self._check_residual()
+            if not self.residual <= check:
+                self.free()
+                self._ps, self._lu = None, splu(A.tocsc())
+                self.fallback = "superlu"
+                self.residual = self._check_residual()
         self.factor_seconds = time.perf_counter() - t0
         self.solves = 0
+
+    def _check_residual(self) -> float:
+        b = np.random.default_rng(0).standard_normal(self.A.shape[0])
+        x = self.solve(b)
+        return float(np.linalg.norm(self.A @ x - b) / np.linalg.norm(b))
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         self.solves += 1

@@ -297,50 +297,14 @@ def run(scene, out_dir=None, progress=False):
     return res
 
 
-class _SuperLU:
-    """SuperLU factors with the interface of :class:`csplow.fem.linalg.Factorised` (``solve``, ``A``)."""
-
-    def __init__(self, A):
-        from scipy.sparse.linalg import splu
-
-        self.A, self.solves = A, 0
-        t0 = time.perf_counter()
-        self._lu = splu(A.tocsc())
-        self.factor_seconds = time.perf_counter() - t0
-
-    def solve(self, b):
-        self.solves += 1
-        return self._lu.solve(b)
-
-    def free(self):
-        pass
-
-
-def _checked_factorisation(solver, step, tol=1e-8):
-    """Check the saddle-point factorisation of a rebuilt ALG2 with one random right-hand side; where its
-    relative residual exceeds ``tol``, replace it by SuperLU. Returns 1 when it did, else 0.
-
-    Why: on some moved meshes PARDISO with the settings of :mod:`csplow.fem.linalg` returns a factorisation
-    whose solves have relative residuals of 10-10^3 (perturbed pivots), and ALG2 then diverges within a few
-    iterations (found with the moving top at h = 0.125 d; see docs/fem.md 'Free surface')."""
+def _checked_factorisation(solver, step):
+    """1 where the rebuilt ALG2's factorisation needed SuperLU (see :class:`csplow.fem.linalg.Factorised`,
+    which checks every factorisation), else 0; a factorisation that is inaccurate even then stops the run."""
     fact = solver.solver.fact
-    K = fact.A
-    b = np.random.default_rng(step).standard_normal(K.shape[0])
-
-    def resid(f):
-        x = f.solve(b)
-        f.solves -= 1
-        return float(np.linalg.norm(K @ x - b) / np.linalg.norm(b))
-
-    if resid(fact) <= tol:
-        return 0
-    fact.free()
-    lu = _SuperLU(K)
-    if not resid(lu) <= tol:  # pragma: no cover - SuperLU has been accurate on every such mesh
+    if fact.residual is not None and not fact.residual <= 1e-6:  # pragma: no cover - SuperLU has been accurate
         raise SimulationError(f"fem: the saddle-point factorisation on the moved mesh of step {step} is inaccurate "
-                              "with PARDISO and SuperLU alike")
-    solver.solver.fact = lu
-    return 1
+                              f"with PARDISO and SuperLU alike (relative residual {fact.residual:.1e})")
+    return int(fact.fallback == "superlu")
 
 
 def _moving_step(top, ale, top_f, prob, u, Fl, phi, dt, phi_in, cfl):
@@ -413,6 +377,11 @@ class _Fields:
 
         os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
         import pyvista as pv
+        import vtk
+
+        # without a display VTK warns once per run that it has no X server, then renders off-screen
+        # anyway; its warnings are not the user's business, its errors still reach stderr
+        vtk.vtkLogger.SetStderrVerbosity(vtk.vtkLogger.VERBOSITY_ERROR)
 
         prob = self.prob
         cells = np.hstack([np.full((prob.mesh.t.shape[1], 1), 3), prob.mesh.t.T]).ravel()

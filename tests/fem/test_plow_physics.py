@@ -32,8 +32,9 @@ def test_critical_packing_neither(dilation):
 
 
 def test_domain_size_changes_force_by_less_than_one_percent():
-    """Enlarging the domain 1.5x in length and depth changes the mean force by < 1 %."""
+    """Enlarging the default domain (4.5 d x 1.5 d) 1.5x in length and depth changes the mean force by
+    < 1 % (measured -0.35 %; from 3 d x 1.5 d the same enlargement gave -1.0 %)."""
     sc, small = _run()
-    _, big = _run(**{"fem.domain_length": 4.5, "fem.domain_depth": 2.25})
+    _, big = _run(**{"fem.domain_length": 6.75, "fem.domain_depth": 2.25})
     a, b = small.F_x.mean(), big.F_x.mean()
     assert abs(b - a) / a < 0.01, (a, b)
