@@ -1,7 +1,7 @@
 """Fixed top vs moving (ALE) top of the FEM plow on one small dense case (docs/fem.md "Free surface").
 
     python validation/fem_free_surface.py [--quick] [--phi0 0.619] [--h 0.125] [--travel 3]
-                                          [--set key=value ...] [--tag NAME]
+                                          [--scene NAME] [--set key=value ...] [--tag NAME]
 
 The paper-bulk scene (wall friction 0.3, spill height d/4) with the FEM, dense inflow phi0 = 0.619 > phi_c,
 a coarse mesh (h = 0.125 d) and a few plate depths of drag; the same scene twice, fem.top = "fixed" and
@@ -10,6 +10,7 @@ second half), Delta A / A_P, theta range, stationary fraction of the flow front 
 share of the time with |d eta/dt| <= 0.05 v, i.e. the front fixed in the material), the surface
 profile (moving top), spilled solid, wall time per step, failures.
 --quick: h = 0.25 d, 8 steps (0.64 d), at most 5 initial pressure updates (a smoke run, < 60 s).
+--scene: another shipped scene (e.g. dem-plow, whose DEM runs are in docs/comparison.md);
 --set: extra scene overrides for both runs (e.g. bed.spill_height=0.01); --tag: suffix of the outputs.
 Writes docs/figures/fem_free_surface{,_quick}{,_TAG}.png/.json/.md.
 """
@@ -30,8 +31,8 @@ from csplow.fem import run
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def scene_for(top, phi0, h, travel, quick, sets=()):
-    sc = load_scene("paper-bulk").with_overrides(list(sets))
+def scene_for(top, phi0, h, travel, quick, sets=(), scene="paper-bulk"):
+    sc = load_scene(scene).with_overrides(list(sets))
     d = sc.plate.depth
     ch = {"model": "fem", "material.phi0": phi0, "fem.mesh_h": h, "fem.top": top, "drag.distance": travel * d}
     if quick:
@@ -39,8 +40,8 @@ def scene_for(top, phi0, h, travel, quick, sets=()):
     return sc.with_values(ch)
 
 
-def one(top, phi0, h, travel, quick, sets=()):
-    sc = scene_for(top, phi0, h, travel, quick, sets)
+def one(top, phi0, h, travel, quick, sets=(), scene="paper-bulk"):
+    sc = scene_for(top, phi0, h, travel, quick, sets, scene)
     d = sc.plate.depth
     t0 = time.perf_counter()
     try:
@@ -55,7 +56,8 @@ def one(top, phi0, h, travel, quick, sets=()):
     th = np.asarray(r.theta_deg, float)
     ex = r.extra
     out = {
-        "top": top, "phi0": phi0, "mesh_h_d": h, "spill_height_m": sc.bed.spill_height, "travel_d": float(travel_d[-1]), "steps": r.cost["steps"],
+        "top": top, "scene": scene, "phi0": phi0, "mesh_h_d": h, "spill_height_m": sc.bed.spill_height,
+        "travel_d": float(travel_d[-1]), "steps": r.cost["steps"],
         "elements": r.cost["elements"],
         "F_mean_N": s["mean_force_N"], "sigma_F_N": s["sigma_F_N"],
         "F_mean_rho_g_W_d2": s.get("mean_force_over_rho_g_W_d2"),
@@ -155,6 +157,7 @@ def main(argv=None):
     ap.add_argument("--h", type=float, default=None, help="mesh_h in d (default 0.125; quick 0.25)")
     ap.add_argument("--travel", type=float, default=3.0, help="plate travel in d")
     ap.add_argument("--tops", nargs="+", default=["fixed", "moving"])
+    ap.add_argument("--scene", default="paper-bulk", help="shipped scene (default paper-bulk)")
     ap.add_argument("--set", dest="sets", action="append", default=[], help="extra scene override key=value")
     ap.add_argument("--tag", default="", help="suffix of the output names")
     a = ap.parse_args(argv)
@@ -162,13 +165,14 @@ def main(argv=None):
     rows = []
     t0 = time.perf_counter()
     for top in a.tops:
-        r = one(top, a.phi0, h, a.travel, a.quick, a.sets)
+        r = one(top, a.phi0, h, a.travel, a.quick, a.sets, a.scene)
         rows.append(r)
-        print(json.dumps({k: v for k, v in r.items() if k not in ("series", "surface_h_history_d", "iterations_per_step",
-                                                                  "surface_x_d", "surface_h_d")}), flush=True)
+        skip = ("series", "surface_h_history_d", "iterations_per_step", "surface_x_d", "surface_h_d")
+        print(json.dumps({k: v for k, v in r.items() if k not in skip}), flush=True)
     cmd = "python validation/fem_free_surface.py" + (" --quick" if a.quick else "")
     if a.phi0 != 0.619 or a.h is not None or a.travel != 3.0:
         cmd += f" --phi0 {a.phi0} --h {h} --travel {a.travel}"
+    cmd += f" --scene {a.scene}" if a.scene != "paper-bulk" else ""
     cmd += "".join(f" --set {s}" for s in a.sets) + (f" --tag {a.tag}" if a.tag else "")
     stem = "fem_free_surface" + ("_quick" if a.quick else "") + (f"_{a.tag}" if a.tag else "")
     fig_dir = ROOT / "docs" / "figures"

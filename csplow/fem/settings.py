@@ -11,9 +11,9 @@ SETTINGS: dict[str, Field] = {
                     "relative to the plate depth d", low=0.002, high=0.5),
     "mesh_grading": Field(float, 4.0, "", "ratio of the largest to the smallest element size "
                           "(elements grow geometrically away from the plate tip)", low=1.0, high=20.0),
-    "domain_length": Field(float, 4.5, "d", "length of the domain ahead of the plate, in plate depths "
-                           "(under the moving top's heap the band reaches the surface at d/tan(30 deg) ~ 1.7 d "
-                           "and the heap beyond; 3 d changed the force by 1 %)", low=1.0, high=20.0),
+    "domain_length": Field(float, 3.0, "d", "length of the domain ahead of the plate, in plate depths "
+                           "(the passive wedge reaches about d/tan(theta_min) ~ 1.6 d; with the moving top's heap "
+                           "the band is flatter and 4.5 d is needed)", low=1.0, high=20.0),
     "domain_depth": Field(float, 1.5, "d", "depth of the domain below the surface, in plate depths "
                           "(capped at the bed depth)", low=1.0, high=10.0),
     "method": Field(str, "alg2", "", "nonlinear method: 'alg2' (augmented Lagrangian, exact yield "
@@ -49,7 +49,7 @@ SETTINGS: dict[str, Field] = {
                              low=0.0, low_open=True),
     "band_threshold": Field(float, 0.1, "v", "lab-frame speed above which material counts as flowing "
                             "(band angle theta and flow front eta)", low=1e-4, high=0.9),
-    "top": Field(str, "moving", "", "top boundary: 'fixed' (flat traction-free top z = 0; material lifted "
+    "top": Field(str, "fixed", "", "top boundary: 'fixed' (flat traction-free top z = 0; material lifted "
                  "through it leaves the plane) or 'moving' (ALE: a traction-free surface h(x, t) moved by the "
                  "kinematic condition, capped at bed.spill_height, the excess leaving the plane; operators "
                  "rebuilt every step; see docs/fem.md 'Free surface')", choices=("fixed", "moving")),

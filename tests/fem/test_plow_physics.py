@@ -31,10 +31,13 @@ def test_critical_packing_neither(dilation):
     assert abs(dilation[0.603]) < 0.1 * min(abs(dilation[0.62]), abs(dilation[0.585]))
 
 
-def test_domain_size_changes_force_by_less_than_one_percent():
-    """Enlarging the default domain (4.5 d x 1.5 d) 1.5x in length and depth changes the mean force by
-    < 1 % (measured -0.35 %; from 3 d x 1.5 d the same enlargement gave -1.0 %)."""
-    sc, small = _run()
-    _, big = _run(**{"fem.domain_length": 6.75, "fem.domain_depth": 2.25})
+@pytest.mark.parametrize("top, length", [("fixed", 3.0), ("moving", 4.5)])
+def test_domain_size_changes_force_by_less_than_one_percent(top, length):
+    """Enlarging the domain 1.5x in length and depth changes the mean force by < 1 %: from the default
+    3 d x 1.5 d with the fixed top (measured -0.74 %) and from the 4.5 d x 1.5 d that the moving top's
+    heap needs (dem-plow's; measured -0.35 %; from 3 d it was -1.0 %)."""
+    base = {"fem.top": top, "fem.domain_length": length}
+    sc, small = _run(**base)
+    _, big = _run(**{**base, "fem.domain_length": 1.5 * length, "fem.domain_depth": 2.25})
     a, b = small.F_x.mean(), big.F_x.mean()
     assert abs(b - a) / a < 0.01, (a, b)
