@@ -116,7 +116,8 @@ BED = {
     "spill_height": _pos(
         "m",
         "material lifted more than this above the undisturbed surface ahead of the plate leaves the "
-        "plane (it stands for the lateral spill around the real, narrow plate); same rule in FEM and DEM",
+        "plane (it stands for the lateral spill around the real, narrow plate); the DEM and the FEM's moving top "
+        "(fem.top = 'moving') apply it, the FEM's fixed top spills at once (height 0)",
         0.01,
     ),
 }
