@@ -1,0 +1,420 @@
+"""Mesh convergence of the FEM plow: band width, mean force, sigma_F and Delta L on several mesh levels,
+for a dense and a loose phi0, with the local law (fem.filter_length = 0) and the filtered law
+(fem.filter_length = l > 0, a Helmholtz filter of phi seen by mu_eff and tan psi). See docs/localisation.md.
+
+    nice python validation/fem_mesh_convergence.py [--quick] [--levels 0.14 0.1 0.07 0.05]
+           [--phi0 0.62 0.58] [--filter-length 0.2] [--distance 2.0] [--time-step 0.1]
+
+Writes docs/figures/fem_mesh_convergence.{json,md,png} (--quick: fem_mesh_convergence_quick.*).
+
+Definitions (lengths in plate depths d, forces in rho g W d^2 = scene.force_scale, rho = phi0 rho_s):
+
+* band width w: along the horizontal line z = -d/2 the lab-frame speed s = |u + v e_x| (P2 velocity,
+  probed at 801 points over 0 <= x <= 1.8 d) falls from the wedge's speed U_in to 0 across the band.
+  U_in = max of s over the 0.5 d inside the outermost point where s = U_max/2. x_90 = outermost x with
+  s >= 0.9 U_in, x_10 = first x beyond x_90 with s <= 0.1 U_in (linear interpolation between probe
+  points); w = (x_10 - x_90) sin(theta), i.e. the 90 %-10 % width normal to a band inclined at theta
+  (the run's fitted band angle at that step). A second measure, w_slope = U_in sin(theta) / max|ds/dx|
+  (the maximum-slope width), is reported as a check. Both are measured at every step of the second
+  half of the drag and averaged.
+* mean force, sigma_F, Delta L: over the second half of the drag (plate travel >= X/2); sigma_F and
+  Delta L by csplow.analysis (cubic drift removed, positive-slope crossings), on that half-record.
+* observed order between levels k, k+1, k+2 (sizes h_k > h_k+1 > h_k+2): the p that solves
+  (h_k^p - h_k+1^p) / (h_k+1^p - h_k+2^p) = (q_k - q_k+1) / (q_k+1 - q_k+2)
+  (Richardson; for a constant ratio r it is log(|q_k - q_k+1| / |q_k+1 - q_k+2|) / log r); undefined
+  where the differences change sign (non-monotone sequence). w ~ h^alpha: least-squares log-log slope.
+
+The fields are read without changing the solver: the script wraps csplow.fem.plow.band_geometry (called
+once per step with the problem and the velocity) and the ALG2 class's solve (the plate force per step),
+so a run that fails keeps the record up to its failure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from csplow import analysis, load_scene
+from csplow.errors import InputError, SimulationError
+
+ROOT = Path(__file__).resolve().parents[1]
+FIG = ROOT / "docs" / "figures"
+Z_LINE = -0.5  # half plate depth, in d
+X_MAX = 1.8  # the mesh's fine region ends at x = 1.8 d
+
+
+# ------------------------------------------------------------------------------------------ measuring
+def speed_profile(prob, u, z=Z_LINE, x_max=X_MAX, n=801, _cache={}):
+    """(xs, s): lab-frame speed |u + e_x| (units v) of the P2 velocity along z = const, 0 <= x <= x_max."""
+    key = (id(prob.mesh), z, x_max, n)
+    if key not in _cache:
+        _cache.clear()
+        xs = np.linspace(0.0, x_max, n)
+        _cache[key] = (xs, prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])))
+    xs, P = _cache[key]
+    v = P @ u
+    return xs, np.hypot(v[: xs.size] + 1.0, v[xs.size:])
+
+
+def _cross(xs, s, i, level):
+    """x where s crosses ``level`` between samples i and i + 1 (linear)."""
+    s0, s1 = s[i], s[i + 1]
+    if s1 == s0:
+        return float(xs[i])
+    return float(xs[i] + (level - s0) * (xs[i + 1] - xs[i]) / (s1 - s0))
+
+
+def band_width(xs, s, theta_deg, lo=0.1, hi=0.9):
+    """The band's 90 %-10 % width normal to the band (see the module docstring); dict, NaNs if undefined."""
+    nan = {"w": math.nan, "w_slope": math.nan, "w_x": math.nan, "x_band": math.nan, "U_in": math.nan}
+    smax = float(s.max())
+    if not smax > 0.2 or not np.isfinite(theta_deg):
+        return nan
+    above = np.flatnonzero(s >= 0.5 * smax)
+    i50 = int(above[-1])
+    if i50 >= xs.size - 1:
+        return nan  # the band leaves the line's range
+    win = (xs >= xs[i50] - 0.5) & (xs <= xs[i50])
+    U = float(s[win].max())
+    i90 = int(np.flatnonzero(s >= hi * U)[-1])
+    beyond = np.flatnonzero((np.arange(xs.size) > i90) & (s <= lo * U))
+    if i90 >= xs.size - 1 or beyond.size == 0:
+        return nan
+    i10 = int(beyond[0])
+    x90 = _cross(xs, s, i90, hi * U)
+    x10 = _cross(xs, s, i10 - 1, lo * U)
+    sn = math.sin(math.radians(theta_deg))
+    seg = slice(max(i90 - 1, 0), min(i10 + 2, xs.size))
+    slope = float(np.max(-np.gradient(s[seg], xs[seg])))
+    return {"w": (x10 - x90) * sn, "w_slope": U * sn / slope if slope > 0 else math.nan, "w_x": x10 - x90,
+            "x_band": _cross(xs, s, i50, 0.5 * smax), "U_in": U}
+
+
+class Recorder:
+    """Wraps csplow.fem.plow's band_geometry and ALG2.solve for one run: per step the plate force (rho_s g d^2
+    per unit width, as the solver reports it), theta and the band width; the last speed profile."""
+
+    def __init__(self):
+        import csplow.fem.plow as plow
+
+        self.plow = plow
+        self.steps = []
+        self.profile = None
+        self._F = math.nan
+
+    def __enter__(self):
+        plow, rec = self.plow, self
+        self._bg, self._alg2 = plow.band_geometry, plow.ALG2
+
+        class Recording(self._alg2):
+            def solve(self, *a, **k):
+                state, info = super().solve(*a, **k)
+                rec._F = float(info["F_x"])
+                rec._it = int(info["iterations"])
+                return state, info
+
+        def band_geometry(prob, u, threshold):
+            out = rec._bg(prob, u, threshold)
+            xs, s = speed_profile(prob, u)
+            bw = band_width(xs, s, out[0])
+            rec.steps.append({"F": rec._F, "theta": float(out[0]), "iterations": rec._it, **bw})
+            rec.profile = (xs, s, float(out[0]))
+            return out
+
+        plow.band_geometry, plow.ALG2 = band_geometry, Recording
+        return self
+
+    def __exit__(self, *exc):
+        self.plow.band_geometry, self.plow.ALG2 = self._bg, self._alg2
+        return False
+
+
+# ------------------------------------------------------------------------------------------ one run
+def scene_for(phi0, h, filter_length, distance_d, time_step, max_steps=0, initial_outer=None):
+    sc = load_scene("paper-bulk")
+    d = sc.plate.depth
+    ch = {"model": "fem", "material.phi0": phi0, "fem.mesh_h": h, "fem.filter_length": filter_length,
+          "drag.distance": distance_d * d, "fem.time_step": time_step, "fem.max_steps": max_steps}
+    if initial_outer is not None:
+        ch["fem.initial_outer"] = initial_outer
+    return sc.with_values(ch)
+
+
+def one(phi0, h, filter_length, distance_d, time_step, max_steps=0, initial_outer=None):
+    from csplow.fem import run
+
+    sc = scene_for(phi0, h, filter_length, distance_d, time_step, max_steps, initial_outer)
+    row = {"phi0": phi0, "h": h, "filter_length": filter_length, "law": "filtered" if filter_length > 0 else "local"}
+    t0 = time.perf_counter()
+    with Recorder() as rec:
+        try:
+            r = run(sc)
+            row["error"] = None
+        except (SimulationError, InputError, FloatingPointError, np.linalg.LinAlgError) as exc:
+            r = None
+            row["error"] = f"{type(exc).__name__}: {exc}"
+    row["wall_s"] = time.perf_counter() - t0
+    st = rec.steps
+    dt = time_step if max_steps else None
+    if r is not None:
+        x = r.x / sc.plate.depth
+        F = r.F_x / sc.force_scale
+        row.update(elements=r.cost["elements"], dofs=r.cost["dofs"], steps=r.cost["steps"],
+                   iterations=r.cost["nonlinear_iterations"], cpu_s=r.cost["cpu_seconds"],
+                   initial_outer=r.extra["initial_outer_updates"])
+    else:
+        # the record up to the failure (the run's own dt: at least 16 steps over the drag)
+        nst = max(int(math.ceil(distance_d / time_step - 1e-9)), 16)
+        dt = distance_d / nst if nst == 16 else time_step
+        x = np.arange(len(st)) * dt
+        F = np.array([s_["F"] for s_ in st]) / phi0
+        row.update(steps=len(st), iterations=int(sum(s_["iterations"] for s_ in st)))
+    row["x_d"] = [float(v) for v in x]
+    row["F"] = [float(v) for v in F]
+    row["theta_deg"] = [s_["theta"] for s_ in st]
+    row["w_steps"] = [s_["w"] for s_ in st]
+    row["travel_d"] = float(x[-1]) if len(x) else 0.0
+    half = np.asarray(x) >= 0.5 * (x[-1] if len(x) else 0.0)
+    complete = r is not None
+    row["complete"] = complete
+    if len(x) >= 2:
+        ws = np.array([s_["w"] for s_ in st])[half]
+        wsl = np.array([s_["w_slope"] for s_ in st])[half]
+        row["band_width"] = float(np.nanmean(ws)) if np.isfinite(ws).any() else None
+        row["band_width_std"] = float(np.nanstd(ws)) if np.isfinite(ws).any() else None
+        row["band_width_slope"] = float(np.nanmean(wsl)) if np.isfinite(wsl).any() else None
+        row["x_band"] = float(np.nanmean(np.array([s_["x_band"] for s_ in st])[half]))
+        Fh, xh = np.asarray(F)[half], np.asarray(x)[half]
+        row["F_mean"] = float(Fh.mean())
+        try:
+            FD = analysis.drag_force(xh, Fh)
+            row["sigma_F"] = analysis.sigma_F(FD)
+            dL, nc = analysis.oscillation_length(xh, FD)
+            row["delta_L_d"], row["n_crossings"] = dL, nc
+        except analysis.AnalysisError as exc:
+            row["sigma_F"], row["delta_L_d"], row["n_crossings"] = None, None, 0
+            row["analysis_note"] = str(exc)
+    if rec.profile is not None:
+        xs, s, th = rec.profile
+        keep = slice(None, None, 4)
+        row["profile"] = {"x_d": [round(float(v), 5) for v in xs[keep]], "s": [round(float(v), 5) for v in s[keep]],
+                          "theta_deg": th, "x_at_d": row["travel_d"]}
+    return row
+
+
+# ------------------------------------------------------------------------------------------ orders
+def observed_order(h, q):
+    """Richardson order from three levels (h decreasing); None where undefined (non-monotone, flat)."""
+    d1, d2 = q[0] - q[1], q[1] - q[2]
+    if not (np.isfinite(d1) and np.isfinite(d2)) or d1 == 0 or d2 == 0 or np.sign(d1) != np.sign(d2):
+        return None
+    R = d1 / d2
+
+    def f(p):
+        if abs(p) < 1e-9:
+            return math.log(h[0] / h[1]) / math.log(h[1] / h[2]) - R
+        return (h[0] ** p - h[1] ** p) / (h[1] ** p - h[2] ** p) - R
+
+    lo, hi = -6.0, 12.0
+    if f(lo) * f(hi) > 0:
+        return None
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if f(lo) * f(mid) <= 0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
+
+
+def convergence(rows, key):
+    """Orders, log-log slope and the Richardson extrapolation of quantity ``key`` over the complete levels."""
+    ok = [r for r in rows if r.get("complete") and r.get(key) is not None]
+    ok.sort(key=lambda r: -r["h"])
+    h = [r["h"] for r in ok]
+    q = [r[key] for r in ok]
+    orders = [observed_order(h[k:k + 3], q[k:k + 3]) for k in range(len(ok) - 2)]
+    out = {"h": h, "q": q, "orders": orders,
+           "changes": [q[k + 1] - q[k] for k in range(len(q) - 1)]}
+    if len(ok) >= 2 and all(v > 0 for v in q):
+        out["loglog_slope"] = float(np.polyfit(np.log(h), np.log(q), 1)[0])
+    if orders and orders[-1] is not None and orders[-1] > 0:
+        p, r_ = orders[-1], h[-2] / h[-1]
+        out["extrapolated"] = q[-1] + (q[-1] - q[-2]) / (r_**p - 1.0)
+    return out
+
+
+# ------------------------------------------------------------------------------------------ output
+def _f(v, fmt):
+    return "—" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
+
+
+def markdown(rows, conv, meta):
+    L = [f"FEM mesh convergence ({meta['mode']} mode, `{meta['command']}`), paper-bulk scene, drag "
+         f"{meta['distance_d']:g} d, Δt = {meta['dt_d']:.4g} d/v, filter length l = {meta['filter_length']:g} d; "
+         "w, w_slope in d (normal to the band, at z = −d/2), F in ρgWd², over the second half of the drag.", "",
+         "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F | ΔL/d | travel/d | steps | ALG2 its | wall [s] | outcome |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        w = r.get("band_width")
+        out = "ok" if r["complete"] else "failed: " + r["error"].split(";")[0][:110]
+        dl = r.get("delta_L_d")
+        dls = _f(dl, ".3f") if dl is not None else f"— ({r.get('n_crossings', 0)} crossing{'s' if r.get('n_crossings', 0) != 1 else ''})"
+        L.append(f"| {r['phi0']:.2f} | {r['law']} | {r['h']:g} | {r.get('elements', '—')} | {_f(w, '.4f')} | "
+                 f"{_f(None if w is None else w / r['h'], '.2f')} | {_f(r.get('band_width_slope'), '.4f')} | "
+                 f"{_f(r.get('F_mean'), '.4f')} | {_f(r.get('sigma_F'), '.4f')} | {dls} | {r['travel_d']:.2f} | "
+                 f"{r['steps']} | {r.get('iterations', '—')} | {r['wall_s']:.0f} | {out} |")
+    L += ["", "Observed orders (Richardson, successive triples of complete levels, coarse → fine), log-log slope "
+          "α (q ∝ h^α) and the Richardson-extrapolated limit:", "",
+          "| φ0 | law | quantity | levels h/d | successive changes | orders | α | extrapolated |",
+          "|---|---|---|---|---|---|---|---|"]
+    for c in conv:
+        for key, name in (("band_width", "w"), ("F_mean", "⟨F⟩"), ("sigma_F", "σ_F")):
+            cv = c[key]
+            if len(cv["h"]) < 2:
+                continue
+            L.append(f"| {c['phi0']:.2f} | {c['law']} | {name} | {', '.join(f'{v:g}' for v in cv['h'])} | "
+                     f"{', '.join(f'{v:+.4f}' for v in cv['changes'])} | "
+                     f"{', '.join(_f(o, '.2f') for o in cv['orders']) or '—'} | {_f(cv.get('loglog_slope'), '.2f')} | "
+                     f"{_f(cv.get('extrapolated'), '.4f')} |")
+    return "\n".join(L) + "\n"
+
+
+def figure(rows, meta, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cases = sorted({(r["phi0"], r["law"]) for r in rows}, key=lambda c: (-c[0], c[1]))
+    col = {(c[0], "local"): ("C3" if c[0] > 0.603 else "C0") for c in cases}
+    col.update({(c[0], "filtered"): ("C1" if c[0] > 0.603 else "C2") for c in cases})
+    mk = {"local": "o", "filtered": "s"}
+    fig, ax = plt.subplots(2, 3, figsize=(14, 8.2))
+    hs = sorted({r["h"] for r in rows})
+    for c in cases:
+        rr = sorted([r for r in rows if (r["phi0"], r["law"]) == c], key=lambda r: r["h"])
+        lab = f"φ0 = {c[0]:.2f}, {c[1]}" + (f" (l = {meta['filter_length']:g} d)" if c[1] == "filtered" else "")
+        for k, (key, a) in enumerate((("band_width", ax[0, 0]), ("F_mean", ax[0, 1]), ("sigma_F", ax[0, 2]))):
+            ok = [r for r in rr if r["complete"] and r.get(key) is not None]
+            a.plot([r["h"] for r in ok], [r[key] for r in ok], marker=mk[c[1]], color=col[c], label=lab,
+                   ls="-" if c[1] == "local" else "--")
+            bad = [r for r in rr if not r["complete"] and r.get(key) is not None]
+            if bad:
+                a.plot([r["h"] for r in bad], [r[key] for r in bad], marker="x", ms=9, mew=2, ls="none", color=col[c])
+    hh = np.array([min(hs), max(hs)])
+    a = ax[0, 0]
+    a.plot(hh, 0.8 * hh, "k:", lw=1, label="0.8 h (one element, 90 %–10 %)")
+    a.axhline(meta["filter_length"], color="grey", lw=0.8, ls="-.", label=f"filter length l = {meta['filter_length']:g} d")
+    a.set_xscale("log")
+    a.set_yscale("log")
+    a.set_xlabel("element size h / d")
+    a.set_ylabel("band width w / d (normal, at z = −d/2)")
+    a.set_title("(a) band width")
+    a.legend(fontsize=7)
+    ax[0, 1].set_xlabel("element size h / d")
+    ax[0, 1].set_ylabel(r"$\langle F\rangle / \rho g W d^2$ (second half)")
+    ax[0, 1].set_title("(b) mean force")
+    ax[0, 1].set_xscale("log")
+    ax[0, 2].set_xlabel("element size h / d")
+    ax[0, 2].set_ylabel(r"$\sigma_F / \rho g W d^2$ (second half, cubic drift removed)")
+    ax[0, 2].set_title("(c) force fluctuation")
+    ax[0, 2].set_xscale("log")
+    for a in ax[0, 1:]:
+        a.legend(fontsize=7)
+    dense = max(r["phi0"] for r in rows)
+    cmap = plt.get_cmap("viridis")
+    for j, law in enumerate(("local", "filtered")):
+        a = ax[1, j]
+        for r in sorted([r for r in rows if r["phi0"] == dense and r["law"] == law], key=lambda r: -r["h"]):
+            p = r.get("profile")
+            if not p:
+                continue
+            xs, s = np.array(p["x_d"]), np.array(p["s"])
+            xb = r.get("x_band")
+            xb = xb if xb is not None and np.isfinite(xb) else 0.0
+            sn = math.sin(math.radians(p["theta_deg"])) if np.isfinite(p["theta_deg"]) else 1.0
+            cc = cmap(hs.index(r["h"]) / max(len(hs) - 1, 1))
+            a.plot((xs - xb) * sn, s, color=cc, label=f"h = {r['h']:g} d" + ("" if r["complete"] else " (failed; last step)"))
+        a.set_xlim(-0.4, 0.3)
+        a.set_xlabel("distance normal to the band / d (along z = −d/2, centred on s = U/2)")
+        a.set_ylabel("lab-frame speed / v")
+        a.set_title(f"({'de'[j]}) φ0 = {dense:.2f}, {law} law: speed across the band")
+        a.legend(fontsize=7)
+    a = ax[1, 2]
+    for r in sorted([r for r in rows if r["phi0"] == dense], key=lambda r: (r["law"], -r["h"])):
+        cc = cmap(hs.index(r["h"]) / max(len(hs) - 1, 1))
+        a.plot(r["x_d"], r["F"], color=cc, ls="-" if r["law"] == "local" else "--",
+               label=f"{r['law']}, h = {r['h']:g}" + ("" if r["complete"] else " ✗"))
+    a.set_xlabel("plate travel / d")
+    a.set_ylabel(r"$F_x / \rho g W d^2$")
+    a.set_title(f"(f) φ0 = {dense:.2f}: force history (solid: local, dashed: filtered)")
+    a.legend(fontsize=6, ncol=2)
+    fig.suptitle(f"FEM plow mesh convergence, paper-bulk scene ({meta['mode']} mode)", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="2 coarse levels, dense phi0, 6 steps (< 90 s)")
+    ap.add_argument("--levels", type=float, nargs="+", default=None)
+    ap.add_argument("--phi0", type=float, nargs="+", default=None)
+    ap.add_argument("--filter-length", type=float, default=0.2, help="l in d for the filtered law (> coarsest h)")
+    ap.add_argument("--distance", type=float, default=2.0, help="drag distance in plate depths")
+    ap.add_argument("--time-step", type=float, default=0.1, help="fem.time_step in d/v")
+    a = ap.parse_args(argv)
+    quick = a.quick
+    levels = a.levels or ([0.14, 0.1] if quick else [0.14, 0.1, 0.07, 0.05])
+    phis = a.phi0 or ([0.62] if quick else [0.62, 0.58])
+    max_steps, initial_outer = (6, 4) if quick else (0, None)
+    nst = max(int(math.ceil(a.distance / a.time_step - 1e-9)), 16)
+    dt = a.distance / nst if nst == 16 else a.time_step
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                                text=True).stdout.strip()
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "csplow"], cwd=ROOT, capture_output=True,
+                                    text=True).stdout.strip())
+    except OSError:  # pragma: no cover
+        commit, dirty = "?", None
+    cmd = "python validation/fem_mesh_convergence.py" + (" --quick" if quick else "")
+    meta = {"mode": "quick" if quick else "default", "command": cmd, "levels": levels, "phi0": phis,
+            "filter_length": a.filter_length, "distance_d": a.distance, "dt_d": dt, "max_steps": max_steps,
+            "commit": commit, "csplow_tree_modified": dirty, "z_line_d": Z_LINE,
+            "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
+    t_all = time.perf_counter()
+    rows = []
+    for phi0 in phis:
+        for fl in (0.0, a.filter_length):
+            for h in sorted(levels, reverse=True):
+                r = one(phi0, h, fl, a.distance, a.time_step, max_steps, initial_outer)
+                rows.append(r)
+                print(json.dumps({k: v for k, v in r.items() if k not in ("profile", "x_d", "F", "theta_deg", "w_steps")}),
+                      flush=True)
+    meta["wall_s"] = time.perf_counter() - t_all
+    conv = []
+    for phi0 in phis:
+        for law in ("local", "filtered"):
+            rr = [r for r in rows if r["phi0"] == phi0 and r["law"] == law]
+            conv.append({"phi0": phi0, "law": law, **{k: convergence(rr, k) for k in ("band_width", "F_mean", "sigma_F",
+                                                                                     "band_width_slope")}})
+    stem = "fem_mesh_convergence_quick" if quick else "fem_mesh_convergence"
+    FIG.mkdir(parents=True, exist_ok=True)
+    (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "runs": rows, "convergence": conv}, indent=1,
+                                                 default=lambda o: None))
+    md = markdown(rows, conv, meta)
+    (FIG / f"{stem}.md").write_text(md)
+    figure(rows, meta, FIG / f"{stem}.png")
+    print(md)
+    print(f"total wall {meta['wall_s']:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
