@@ -1,0 +1,60 @@
+"""Shear-band width of a FEM velocity field: the lab-frame speed across the band along a horizontal line.
+
+Used by the mesh-convergence study (validation/fem_mesh_convergence.py, docs/localisation.md) and its
+test. Lengths in plate depths d, speeds in v.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+Z_LINE = -0.5  # half plate depth, in d
+X_MAX = 1.8  # the mesh's fine region ends at x = 1.8 d
+
+
+def speed_profile(prob, u, z=Z_LINE, x_max=X_MAX, n=801, _cache={}):
+    """(xs, s): lab-frame speed |u + e_x| (units v) of the P2 velocity along z = const, 0 <= x <= x_max."""
+    key = (id(prob.mesh), z, x_max, n)
+    if key not in _cache:
+        _cache.clear()
+        xs = np.linspace(0.0, x_max, n)
+        _cache[key] = (xs, prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])))
+    xs, P = _cache[key]
+    v = P @ u
+    return xs, np.hypot(v[: xs.size] + 1.0, v[xs.size:])
+
+
+def _cross(xs, s, i, level):
+    """x where s crosses ``level`` between samples i and i + 1 (linear)."""
+    s0, s1 = s[i], s[i + 1]
+    if s1 == s0:
+        return float(xs[i])
+    return float(xs[i] + (level - s0) * (xs[i + 1] - xs[i]) / (s1 - s0))
+
+
+def band_width(xs, s, theta_deg, lo=0.1, hi=0.9):
+    """The band's 90 %-10 % width normal to the band (see the module docstring); dict, NaNs if undefined."""
+    nan = {"w": math.nan, "w_slope": math.nan, "w_x": math.nan, "x_band": math.nan, "U_in": math.nan}
+    smax = float(s.max())
+    if not smax > 0.2 or not np.isfinite(theta_deg):
+        return nan
+    above = np.flatnonzero(s >= 0.5 * smax)
+    i50 = int(above[-1])
+    if i50 >= xs.size - 1:
+        return nan  # the band leaves the line's range
+    win = (xs >= xs[i50] - 0.5) & (xs <= xs[i50])
+    U = float(s[win].max())
+    i90 = int(np.flatnonzero(s >= hi * U)[-1])
+    beyond = np.flatnonzero((np.arange(xs.size) > i90) & (s <= lo * U))
+    if i90 >= xs.size - 1 or beyond.size == 0:
+        return nan
+    i10 = int(beyond[0])
+    x90 = _cross(xs, s, i90, hi * U)
+    x10 = _cross(xs, s, i10 - 1, lo * U)
+    sn = math.sin(math.radians(theta_deg))
+    seg = slice(max(i90 - 1, 0), min(i10 + 2, xs.size))
+    slope = float(np.max(-np.gradient(s[seg], xs[seg])))
+    return {"w": (x10 - x90) * sn, "w_slope": U * sn / slope if slope > 0 else math.nan, "w_x": x10 - x90,
+            "x_band": _cross(xs, s, i50, 0.5 * smax), "U_in": U}

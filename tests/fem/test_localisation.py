@@ -1,0 +1,58 @@
+"""What the local law does under refinement (issue 5; docs/localisation.md): the shear band in dense
+material is as wide as the elements, while its position does not depend on the mesh.
+
+Dense paper-bulk (φ0 = 0.62 > φc), the plow's initial state (held Rankine-like yield pressure, four
+held-pressure solves as the plow settles it), h = 0.14 d and 0.07 d. Measured: band width
+w = 0.151 d and 0.094 d (w/h = 1.08, 1.34; a mesh-independent band would keep w), position of the
+band at half depth x = 1.043 d and 1.051 d.
+"""
+
+import numpy as np
+import pytest
+
+from csplow import load_scene
+from csplow.fem.alg2 import ALG2
+from csplow.fem.band import band_width, speed_profile
+from csplow.fem.law import Law
+from csplow.fem.plow import band_geometry
+from csplow.fem.problem import PlowProblem
+
+PHI0 = 0.62
+
+
+def initial_band(h):
+    sc = load_scene("paper-bulk").with_values({"model": "fem", "material.phi0": PHI0})
+    f = sc.fem
+    pb = PlowProblem(h=h, grading=f.mesh_grading, length=f.domain_length, depth=f.domain_depth,
+                     wall_friction=sc.plate.wall_friction, tip_ratio=f.tip_refinement)
+    s = ALG2(pb, Law.from_scene(sc), r0=f.augmentation, relax=f.pressure_relaxation, tol=1e-3, max_iter=3000,
+             phi_ref=PHI0, delta=f.regularisation)
+    s.lag_pressure = True
+    st = s.initial_state()
+    st["py"] = 2.0 * PHI0 * np.maximum(-pb.zq, 0.0)
+    phi = np.full(pb.disc.nel, PHI0)
+    for _ in range(4):
+        st, info = s.solve(phi, st, dt=f.time_step)
+        assert info["converged"]
+    theta, _, _ = band_geometry(pb, st["u"], f.band_threshold)
+    xs, speed = speed_profile(pb, st["u"])
+    return band_width(xs, speed, theta)
+
+
+@pytest.fixture(scope="module")
+def bands():
+    return {h: initial_band(h) for h in (0.14, 0.07)}
+
+
+def test_band_width_follows_the_element_size(bands):
+    """Halving h shrinks the band by more than a quarter (measured 0.62x), and it stays 0.5-2
+    elements wide on both meshes."""
+    w = {h: b["w"] for h, b in bands.items()}
+    assert w[0.07] / w[0.14] < 0.75, w
+    for h, wh in w.items():
+        assert 0.5 < wh / h < 2.0, (h, wh)
+
+
+def test_band_position_does_not_depend_on_the_mesh(bands):
+    """Where the band crosses half depth moves by less than 3 % of d (measured 0.8 %)."""
+    assert abs(bands[0.07]["x_band"] - bands[0.14]["x_band"]) < 0.03, bands
