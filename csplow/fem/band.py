@@ -16,12 +16,13 @@ X_MAX = 1.8  # the mesh's fine region ends at x = 1.8 d
 
 def speed_profile(prob, u, z=Z_LINE, x_max=X_MAX, n=801, _cache={}):
     """(xs, s): lab-frame speed |u + e_x| (units v) of the P2 velocity along z = const, 0 <= x <= x_max."""
-    key = (id(prob.mesh), z, x_max, n)
-    if key not in _cache:
-        _cache.clear()
+    # the probe matrix is kept for the mesh object it was built on (held, so that a later mesh cannot
+    # reuse its id): one build per mesh, not per step
+    key = (z, x_max, n)
+    if _cache.get("mesh") is not prob.mesh or _cache.get("key") != key:
         xs = np.linspace(0.0, x_max, n)
-        _cache[key] = (xs, prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])))
-    xs, P = _cache[key]
+        _cache.update(mesh=prob.mesh, key=key, xs=xs, P=prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])))
+    xs, P = _cache["xs"], _cache["P"]
     v = P @ u
     return xs, np.hypot(v[: xs.size] + 1.0, v[xs.size:])
 
