@@ -12,17 +12,18 @@ import numpy as np
 
 Z_LINE = -0.5  # half plate depth, in d
 X_MAX = 1.8  # the mesh's fine region ends at x = 1.8 d
+_PROBES: dict = {}  # the last probe matrix and the mesh object it was built on
 
 
-def speed_profile(prob, u, z=Z_LINE, x_max=X_MAX, n=801, _cache={}):
+def speed_profile(prob, u, z=Z_LINE, x_max=X_MAX, n=801):
     """(xs, s): lab-frame speed |u + e_x| (units v) of the P2 velocity along z = const, 0 <= x <= x_max."""
     # the probe matrix is kept for the mesh object it was built on (held, so that a later mesh cannot
     # reuse its id): one build per mesh, not per step
     key = (z, x_max, n)
-    if _cache.get("mesh") is not prob.mesh or _cache.get("key") != key:
+    if _PROBES.get("mesh") is not prob.mesh or _PROBES.get("key") != key:
         xs = np.linspace(0.0, x_max, n)
-        _cache.update(mesh=prob.mesh, key=key, xs=xs, P=prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])))
-    xs, P = _cache["xs"], _cache["P"]
+        _PROBES.update(mesh=prob.mesh, key=key, xs=xs, P=prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])))
+    xs, P = _PROBES["xs"], _PROBES["P"]
     v = P @ u
     return xs, np.hypot(v[: xs.size] + 1.0, v[xs.size:])
 

@@ -22,31 +22,42 @@ class Factorised:
     """
 
     def __init__(self, A: sp.spmatrix, refinement: int = 2, check: float = 1e-6):
+        self.refinement, self.check = int(refinement), check
+        self._ps = None
+        self.refactorise(A)
+
+    def refactorise(self, A: sp.spmatrix) -> "Factorised":
+        """Factorise new values, re-using the PARDISO handle (creating one searches the file system for
+        MKL, ~1.4 s, more than a small factorisation) and checking the factors as the first time."""
         A = sp.csr_matrix(A)
         A.sort_indices()
         self.A = A
         self.fallback, self.solves = None, 0
         t0 = time.perf_counter()
-        try:
-            import pypardiso
+        if self._ps is None:
+            try:
+                import pypardiso
 
-            self._ps = pypardiso.PyPardisoSolver(mtype=11)
+                self._ps = pypardiso.PyPardisoSolver(mtype=11)
+            except ImportError:  # pragma: no cover - pypardiso is a dependency on x86_64
+                self._ps = None
+        if self._ps is not None:
             # saddle-point systems: MKL's defaults (iparm(1) = 0) lose accuracy on the zero pressure
             # block (the Stokes MMS stalls at 1e-2); explicit scaling + weighted matching (11, 13),
             # METIS ordering (2), a 1e-8 pivot perturbation (10) and 2 steps of iterative refinement (8) fix it.
             # Each refinement step is one more back-substitution: the ALG2 iterations, which need far
             # less than the 1e-13 residual that 2 steps reach, ask for none (1e-7, 2.4x faster solves)
             # unless the check below finds the factors need it.
-            for i, val in ((1, 1), (2, 2), (8, int(refinement)), (10, 8), (11, 1), (13, 1)):
+            for i, val in ((1, 1), (2, 2), (8, self.refinement), (10, 8), (11, 1), (13, 1)):
                 self._ps.set_iparm(i, val)
             self._ps.factorize(A)
             self._lu = None
-        except ImportError:  # pragma: no cover - pypardiso is a dependency on x86_64
-            self._ps = None
+        else:
             self._lu = splu(A.tocsc())
+        check = self.check
         self.residual = self._check_residual() if check else None
         if check and self._ps is not None and not self.residual <= check:
-            if refinement < 2:
+            if self.refinement < 2:
                 self._ps.set_iparm(8, 2)
                 self.fallback = "refinement"
                 self.residual = self._check_residual()
@@ -57,6 +68,12 @@ class Factorised:
                 self.residual = self._check_residual()
         self.factor_seconds = time.perf_counter() - t0
         self.solves = 0
+        return self
+
+    @property
+    def accurate(self) -> bool:
+        """The last check's residual is within ``check`` (True when unchecked)."""
+        return self.residual is None or self.residual <= self.check
 
     def _check_residual(self) -> float:
         b = np.random.default_rng(0).standard_normal(self.A.shape[0])

@@ -212,18 +212,9 @@ class RegularisedNewton:
         return u, x[fr.size:]
 
     def _factorise(self, K):
-        """A Factorised of K; after the first, the same PARDISO handle re-factorises (constructing a
-        pypardiso solver searches the file system for MKL: ~1.4 s on this machine, more than the
-        factorisation itself at these sizes)."""
-        f = self._fact
-        if f is None or f._ps is None:
-            self._fact = Factorised(K)
-            return self._fact
-        K = sp.csr_matrix(K)
-        K.sort_indices()
-        f.A = K
-        f._ps.factorize(K)
-        return f
+        """A Factorised of K; after the first, the same one re-factorises (keeping its PARDISO handle)."""
+        self._fact = Factorised(K) if self._fact is None else self._fact.refactorise(K)
+        return self._fact
 
     def _direction(self, u, p, delta, Ru, Rp):
         J, Pm = self.jacobian(u, p, delta)

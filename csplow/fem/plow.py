@@ -301,7 +301,7 @@ def _checked_factorisation(solver, step):
     """1 where the rebuilt ALG2's factorisation needed SuperLU (see :class:`csplow.fem.linalg.Factorised`,
     which checks every factorisation), else 0; a factorisation that is inaccurate even then stops the run."""
     fact = solver.solver.fact
-    if fact.residual is not None and not fact.residual <= 1e-6:  # pragma: no cover - SuperLU has been accurate
+    if not fact.accurate:  # pragma: no cover - SuperLU has been accurate
         raise SimulationError(f"fem: the saddle-point factorisation on the moved mesh of step {step} is inaccurate "
                               f"with PARDISO and SuperLU alike (relative residual {fact.residual:.1e})")
     return int(fact.fallback == "superlu")
