@@ -127,6 +127,30 @@ def I_from_mu(mu, mu_s, mu_2, I0):
     return np.where(mu <= mu_s, 0.0, np.where(mu >= mu_2, np.inf, I))
 
 
+def I_from_mu_eff(mu, phi, mu_s, mu_2, I0, phi_c, K, a):
+    """The inverse of μ_eff(φ, I) = μ(I) + K (φ − φ_c + a I) in I (0 at or below μ_qs(φ) = μ_s + K (φ − φ_c)).
+
+    With m = μ − μ_qs(φ) > 0 and b = K a, I solves b I² + (μ_2 − μ_s + b I_0 − m) I − m I_0 = 0 (the positive
+    root; finite for every μ when b > 0, :func:`I_from_mu` when b = 0).
+
+    >>> I = I_from_mu_eff(mu_eff(0.62, 0.05, 0.38, 0.64, 0.279, 0.6, 4.0, 0.2), 0.62, 0.38, 0.64, 0.279, 0.6, 4.0, 0.2)
+    >>> round(float(I), 12)
+    0.05
+    """
+    mu = np.asarray(mu, dtype=float)
+    m = mu - mu_quasistatic(phi, mu_s, phi_c, K)
+    b = K * a
+    if b == 0.0:
+        return I_from_mu(mu_s + m, mu_s, mu_2, I0)
+    B = (mu_2 - mu_s) + b * I0 - m
+    mp = np.maximum(m, 0.0)
+    # the root written without cancellation: 2 m I0 / (B + sqrt(B^2 + 4 b m I0)) when B > 0
+    disc = np.sqrt(B * B + 4.0 * b * mp * I0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        I = np.where(B > 0, 2.0 * mp * I0 / np.where(B > 0, B + disc, 1.0), (disc - B) / (2.0 * b))
+    return np.where(m <= 0, 0.0, I)
+
+
 def fluidity_local(mu, p, grain_diameter, grain_density, mu_s, mu_2, I0):
     """Local fluidity g_loc = γ̇_loc/μ = I_loc(μ) sqrt(p/ρ_s)/(d_g μ) (zero at or below μ_s)."""
     mu = np.asarray(mu, dtype=float)

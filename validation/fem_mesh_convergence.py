@@ -1,11 +1,16 @@
 """Mesh convergence of the FEM plow: band width, mean force, sigma_F and Delta L on several mesh levels,
-for a dense and a loose phi0, with the local law (fem.filter_length = 0) and the filtered law
-(fem.filter_length = l > 0, a Helmholtz filter of phi seen by mu_eff and tan psi). See docs/localisation.md.
+for a dense and a loose phi0, with the local law (fem.rheology = "local", fem.filter_length = 0), the
+filtered law (fem.filter_length = l > 0, a Helmholtz filter of phi seen by mu_eff and tan psi) and the
+nonlocal law (fem.rheology = "nonlocal": granular fluidity with the cooperativity length
+xi = A d_g / sqrt(|mu - mu_qs|), A = material.nonlocal_A). See docs/localisation.md.
 
-    nice python validation/fem_mesh_convergence.py [--quick] [--levels 0.14 0.1 0.07 0.05]
-           [--phi0 0.62 0.58] [--filter-length 0.2] [--distance 2.0] [--time-step 0.1]
+    nice python validation/fem_mesh_convergence.py [--quick] [--scene paper-bulk] [--laws local filtered nonlocal]
+           [--levels 0.14 0.1 0.07 0.05] [--phi0 0.62 0.58] [--filter-length 0.2] [--distance 2.0]
+           [--time-step 0.1] [--top fixed]
 
-Writes docs/figures/fem_mesh_convergence.{json,md,png} (--quick: fem_mesh_convergence_quick.*).
+Writes docs/figures/fem_mesh_convergence[_<scene>].{json,md,png} (no suffix for paper-bulk; --quick:
+..._quick.*). --top overrides the scene's fem.top (the study uses the fixed top: the band-width question
+does not need the heap, and the moving top costs four times as much per step).
 
 Definitions (lengths in plate depths d, forces in rho g W d^2 = scene.force_scale, rho = phi0 rho_s):
 
@@ -89,21 +94,28 @@ class Recorder:
 
 
 # ------------------------------------------------------------------------------------------ one run
-def scene_for(phi0, h, filter_length, distance_d, time_step, max_steps=0, initial_outer=None):
-    sc = load_scene("paper-bulk")
+LAWS = ("local", "filtered", "nonlocal")
+
+
+def scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, initial_outer=None, top=None):
+    sc = load_scene(scene)
     d = sc.plate.depth
-    ch = {"model": "fem", "material.phi0": phi0, "fem.mesh_h": h, "fem.filter_length": filter_length,
+    ch = {"model": "fem", "material.phi0": phi0, "fem.mesh_h": h,
+          "fem.filter_length": filter_length if law == "filtered" else 0.0,
+          "fem.rheology": "nonlocal" if law == "nonlocal" else "local",
           "drag.distance": distance_d * d, "fem.time_step": time_step, "fem.max_steps": max_steps}
     if initial_outer is not None:
         ch["fem.initial_outer"] = initial_outer
+    if top is not None:
+        ch["fem.top"] = top
     return sc.with_values(ch)
 
 
-def one(phi0, h, filter_length, distance_d, time_step, max_steps=0, initial_outer=None):
+def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, initial_outer=None, top=None):
     from csplow.fem import run
 
-    sc = scene_for(phi0, h, filter_length, distance_d, time_step, max_steps, initial_outer)
-    row = {"phi0": phi0, "h": h, "filter_length": filter_length, "law": "filtered" if filter_length > 0 else "local"}
+    sc = scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps, initial_outer, top)
+    row = {"phi0": phi0, "h": h, "filter_length": filter_length if law == "filtered" else 0.0, "law": law}
     t0 = time.perf_counter()
     with Recorder() as rec:
         try:
@@ -209,8 +221,9 @@ def _f(v, fmt):
 
 
 def markdown(rows, conv, meta):
-    L = [f"FEM mesh convergence ({meta['mode']} mode, `{meta['command']}`), paper-bulk scene, drag "
-         f"{meta['distance_d']:g} d, Δt = {meta['dt_d']:.4g} d/v, filter length l = {meta['filter_length']:g} d; "
+    L = [f"FEM mesh convergence ({meta['mode']} mode, `{meta['command']}`), {meta['scene']} scene "
+         f"({meta['top']} top), drag {meta['distance_d']:g} d, Δt = {meta['dt_d']:.4g} d/v, filter length "
+         f"l = {meta['filter_length']:g} d, nonlocal A d_g = {meta['A_dg_d']:.4g} d; "
          "w, w_slope in d (normal to the band, at z = −d/2), F in ρgWd², over the second half of the drag.", "",
          "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F | ΔL/d | travel/d | steps | ALG2 its | wall [s] | outcome |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -246,9 +259,11 @@ def figure(rows, meta, path):
     import matplotlib.pyplot as plt
 
     cases = sorted({(r["phi0"], r["law"]) for r in rows}, key=lambda c: (-c[0], c[1]))
-    col = {(c[0], "local"): ("C3" if c[0] > 0.603 else "C0") for c in cases}
-    col.update({(c[0], "filtered"): ("C1" if c[0] > 0.603 else "C2") for c in cases})
-    mk = {"local": "o", "filtered": "s"}
+    palette = {("local", True): "C3", ("local", False): "C0", ("filtered", True): "C1", ("filtered", False): "C2",
+               ("nonlocal", True): "C4", ("nonlocal", False): "C9"}
+    col = {c: palette[(c[1], c[0] > meta["phi_c"])] for c in cases}
+    mk = {"local": "o", "filtered": "s", "nonlocal": "^"}
+    dash = {"local": "-", "filtered": "--", "nonlocal": "-."}
     fig, ax = plt.subplots(2, 3, figsize=(14, 8.2))
     hs = sorted({r["h"] for r in rows})
     for c in cases:
@@ -257,14 +272,17 @@ def figure(rows, meta, path):
         for k, (key, a) in enumerate((("band_width", ax[0, 0]), ("F_mean", ax[0, 1]), ("sigma_F", ax[0, 2]))):
             ok = [r for r in rr if r["complete"] and r.get(key) is not None]
             a.plot([r["h"] for r in ok], [r[key] for r in ok], marker=mk[c[1]], color=col[c], label=lab,
-                   ls="-" if c[1] == "local" else "--")
+                   ls=dash[c[1]])
             bad = [r for r in rr if not r["complete"] and r.get(key) is not None]
             if bad:
                 a.plot([r["h"] for r in bad], [r[key] for r in bad], marker="x", ms=9, mew=2, ls="none", color=col[c])
     hh = np.array([min(hs), max(hs)])
     a = ax[0, 0]
     a.plot(hh, 0.8 * hh, "k:", lw=1, label="0.8 h (one element, 90 %–10 %)")
-    a.axhline(meta["filter_length"], color="grey", lw=0.8, ls="-.", label=f"filter length l = {meta['filter_length']:g} d")
+    if "filtered" in meta["laws"]:
+        a.axhline(meta["filter_length"], color="grey", lw=0.8, ls="-.", label=f"filter length l = {meta['filter_length']:g} d")
+    if "nonlocal" in meta["laws"]:
+        a.axhline(meta["A_dg_d"], color="C4", lw=0.8, ls=":", label=f"A d_g = {meta['A_dg_d']:.3g} d")
     a.set_xscale("log")
     a.set_yscale("log")
     a.set_xlabel("element size h / d")
@@ -283,7 +301,8 @@ def figure(rows, meta, path):
         a.legend(fontsize=7)
     dense = max(r["phi0"] for r in rows)
     cmap = plt.get_cmap("viridis")
-    for j, law in enumerate(("local", "filtered")):
+    shown = [law for law in ("local", "nonlocal", "filtered") if law in meta["laws"]][:2]
+    for j, law in enumerate(shown):
         a = ax[1, j]
         for r in sorted([r for r in rows if r["phi0"] == dense and r["law"] == law], key=lambda r: -r["h"]):
             p = r.get("profile")
@@ -303,13 +322,13 @@ def figure(rows, meta, path):
     a = ax[1, 2]
     for r in sorted([r for r in rows if r["phi0"] == dense], key=lambda r: (r["law"], -r["h"])):
         cc = cmap(hs.index(r["h"]) / max(len(hs) - 1, 1))
-        a.plot(r["x_d"], r["F"], color=cc, ls="-" if r["law"] == "local" else "--",
+        a.plot(r["x_d"], r["F"], color=cc, ls=dash[r["law"]],
                label=f"{r['law']}, h = {r['h']:g}" + ("" if r["complete"] else " ✗"))
     a.set_xlabel("plate travel / d")
     a.set_ylabel(r"$F_x / \rho g W d^2$")
-    a.set_title(f"(f) φ0 = {dense:.2f}: force history (solid: local, dashed: filtered)")
+    a.set_title(f"(f) φ0 = {dense:.2f}: force history (" + ", ".join(f"{dash[l_]} {l_}" for l_ in meta["laws"]) + ")")
     a.legend(fontsize=6, ncol=2)
-    fig.suptitle(f"FEM plow mesh convergence, paper-bulk scene ({meta['mode']} mode)", fontsize=11)
+    fig.suptitle(f"FEM plow mesh convergence, {meta['scene']} scene, {meta['top']} top ({meta['mode']} mode)", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
@@ -320,13 +339,20 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="2 coarse levels, dense phi0, 6 steps (< 90 s)")
     ap.add_argument("--levels", type=float, nargs="+", default=None)
     ap.add_argument("--phi0", type=float, nargs="+", default=None)
+    ap.add_argument("--scene", default="paper-bulk", help="shipped scene name or path (default paper-bulk)")
+    ap.add_argument("--laws", nargs="+", choices=LAWS, default=None,
+                    help="flow rules to compare (default: local filtered nonlocal; --quick: local nonlocal)")
+    ap.add_argument("--top", choices=("fixed", "moving"), default="fixed", help="fem.top for every run (default fixed)")
     ap.add_argument("--filter-length", type=float, default=0.2, help="l in d for the filtered law (> coarsest h)")
     ap.add_argument("--distance", type=float, default=2.0, help="drag distance in plate depths")
     ap.add_argument("--time-step", type=float, default=0.1, help="fem.time_step in d/v")
     a = ap.parse_args(argv)
     quick = a.quick
     levels = a.levels or ([0.14, 0.1] if quick else [0.14, 0.1, 0.07, 0.05])
-    phis = a.phi0 or ([0.62] if quick else [0.62, 0.58])
+    sc0 = load_scene(a.scene)
+    phi_c = sc0.material.phi_c
+    phis = a.phi0 or ([round(phi_c + 0.017, 4)] if quick else [round(phi_c + 0.017, 4), round(phi_c - 0.023, 4)])
+    laws = a.laws or (["local", "nonlocal"] if quick else list(LAWS))
     max_steps, initial_outer = (6, 4) if quick else (0, None)
     nst = max(int(math.ceil(a.distance / a.time_step - 1e-9)), 16)
     dt = a.distance / nst if nst == 16 else a.time_step
@@ -337,28 +363,31 @@ def main(argv=None):
                                     text=True).stdout.strip())
     except OSError:  # pragma: no cover
         commit, dirty = "?", None
-    cmd = "python validation/fem_mesh_convergence.py" + (" --quick" if quick else "")
+    cmd = "python validation/fem_mesh_convergence.py" + (" --quick" if quick else "") + (
+        f" --scene {a.scene}" if a.scene != "paper-bulk" else "") + (f" --laws {' '.join(laws)}" if a.laws else "")
     meta = {"mode": "quick" if quick else "default", "command": cmd, "levels": levels, "phi0": phis,
+            "scene": sc0.name, "top": a.top, "laws": laws, "phi_c": phi_c,
+            "A_dg_d": sc0.material.nonlocal_A * sc0.material.grain_diameter / sc0.plate.depth,
             "filter_length": a.filter_length, "distance_d": a.distance, "dt_d": dt, "max_steps": max_steps,
             "commit": commit, "csplow_tree_modified": dirty, "z_line_d": Z_LINE,
             "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
     t_all = time.perf_counter()
     rows = []
     for phi0 in phis:
-        for fl in (0.0, a.filter_length):
+        for law in laws:
             for h in sorted(levels, reverse=True):
-                r = one(phi0, h, fl, a.distance, a.time_step, max_steps, initial_outer)
+                r = one(a.scene, phi0, h, law, a.filter_length, a.distance, a.time_step, max_steps, initial_outer, a.top)
                 rows.append(r)
                 print(json.dumps({k: v for k, v in r.items() if k not in ("profile", "x_d", "F", "theta_deg", "w_steps")}),
                       flush=True)
     meta["wall_s"] = time.perf_counter() - t_all
     conv = []
     for phi0 in phis:
-        for law in ("local", "filtered"):
+        for law in laws:
             rr = [r for r in rows if r["phi0"] == phi0 and r["law"] == law]
             conv.append({"phi0": phi0, "law": law, **{k: convergence(rr, k) for k in ("band_width", "F_mean", "sigma_F",
                                                                                      "band_width_slope")}})
-    stem = "fem_mesh_convergence_quick" if quick else "fem_mesh_convergence"
+    stem = "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + ("_quick" if quick else "")
     FIG.mkdir(parents=True, exist_ok=True)
     (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "runs": rows, "convergence": conv}, indent=1,
                                                  default=lambda o: None))

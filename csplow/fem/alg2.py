@@ -129,7 +129,8 @@ class ALG2:
     """ALG2 for one PlowProblem; ``solve(phi_el, state)`` runs the iterations of one quasi-static step."""
 
     def __init__(self, problem, law, r0=1.0, r_floor_depth=0.05, p_floor=0.0, tol=1e-4, max_iter=3000,
-                 phi_ref=None, relax=0.1, pmode="smooth", delta=0.0, anderson=0, rb_factor=1.0):
+                 phi_ref=None, relax=0.1, pmode="smooth", delta=0.0, anderson=0, rb_factor=1.0, fluidity=None,
+                 fluidity_every=10):
         self.pb, self.law = problem, law
         D = problem.disc
         phi_ref = phi_ref if phi_ref is not None else law.phi_c
@@ -145,6 +146,9 @@ class ALG2:
         self.setup_seconds = time.perf_counter() - t0
         self.p_floor, self.tol, self.max_iter, self.relax = p_floor, tol, max_iter, relax
         self.pmode, self.delta, self.anderson = pmode, float(delta), int(anderson)
+        # nonlocal flow rule (csplow.fem.fluidity): the projection uses the viscosity p/(g + g_min) of
+        # the fluidity g, updated from the current shear rate every ``fluidity_every`` iterations
+        self.fluidity, self.fluidity_every = fluidity, int(fluidity_every)
         self.freeze_wall = False  # True: the wall's normal stress is held (lagged from the last step)
         # lag_pressure: the yield pressure (and wall normal stress) are those of the previous step,
         # so each step is a convex problem (converges); they are relaxed towards the new pressure
@@ -156,7 +160,7 @@ class ALG2:
         return {"u": pb.u_dir_full.copy(), "p": np.zeros(D.np_), "q": np.zeros((2, D.nel, D.nq)),
                 "lam": np.zeros((2, D.nel, D.nq)), "lam_b": np.zeros(pb.plate_w.shape),
                 "s_b": np.zeros(pb.plate_w.shape), "gd": np.zeros((D.nel, D.nq)),
-                "py": np.zeros((D.nel, D.nq))}
+                "py": np.zeros((D.nel, D.nq)), "g": None}
 
     def solve(self, phi_el, state, dilatancy=True, callback=None, dt=0.0, phi_law=None):
         """Iterate to convergence; returns (state, info). Raises nothing: info['converged'] tells.
@@ -174,6 +178,11 @@ class ALG2:
         u, p, q, lam = state["u"], state["p"], state["q"], state["lam"]
         lam_b, s_b, gd, py = state["lam_b"], state["s_b"], state["gd"], state["py"]
         pn = state.get("pn", np.zeros(lam_b.shape))
+        fl = self.fluidity
+        # g: the fluidity at the quadrature points (None until the first update: until then, or with
+        # the local law, the projection uses the local yield stress)
+        g_q = state.get("g") if fl is not None else None
+        newton0 = fl.newton_iterations if fl is not None else 0
         # lag_pressure: yield pressure and wall normal stress held during the step (updated after it)
         om = 0.0 if self.lag_pressure else self.relax
         aa = Anderson(self.anderson) if self.anderson else None
@@ -225,7 +234,12 @@ class ALG2:
             pq = py
             Lam = lam + r * s_u
             nL = np.sqrt((Lam**2).sum(0))
-            qn = project(nL, r, pq, phi_q, law, self.delta, s0=gd / SQ2)
+            if fl is not None and (g_q is None or it % self.fluidity_every == 1) and np.any(gd > 0):
+                g_q = fl.update(gd, pq, phi_q[:, 0])
+            if g_q is not None:  # nonlocal: a viscous projection, r|q| + 2 eta |q| = |Lambda|
+                qn = nL / (r + 2.0 * fl.viscosity(g_q, pq))
+            else:
+                qn = project(nL, r, pq, phi_q, law, self.delta, s0=gd / SQ2)
             with np.errstate(invalid="ignore", divide="ignore"):
                 q = np.where(nL > 0, qn / np.where(nL > 0, nL, 1.0), 0.0) * Lam
             lam = lam + r * (s_u - q)
@@ -269,11 +283,13 @@ class ALG2:
                 pe = py[pb.plate_elem].mean(axis=1)[:, None]
                 sxx = lam[0][pb.plate_elem].mean(axis=1)[:, None] / SQ2
                 pn = (1.0 - w_) * pn + w_ * np.maximum(pe - sxx, 0.0)
-        state = {"u": u, "p": p, "q": q, "lam": lam, "lam_b": lam_b, "s_b": s_b, "gd": gd, "py": py, "pn": pn}
+        state = {"u": u, "p": p, "q": q, "lam": lam, "lam_b": lam_b, "s_b": s_b, "gd": gd, "py": py, "pn": pn,
+                 "g": g_q}
         Fx, Fz = self.force(u, p, q, lam, f_body)
         info = {"converged": converged, "iterations": it, "history": hist, "F_x": Fx, "F_z": Fz,
                 "F_x_toe": self.force(u, p, q, lam, f_body, toe=True)[0],
-                "t_solve": t_solve, "t_pointwise": t_point}
+                "t_solve": t_solve, "t_pointwise": t_point,
+                "fluidity_newton": (fl.newton_iterations - newton0) if fl is not None else 0}
         return state, info
 
     def _yield_pressure(self, p):

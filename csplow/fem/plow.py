@@ -19,6 +19,7 @@ from csplow.errors import InputError, SimulationError
 from csplow.results import RunResult
 
 from .alg2 import ALG2, SQ2
+from .fluidity import Fluidity
 from .law import Law
 from .problem import PlowProblem
 from .transport import Transport
@@ -108,8 +109,14 @@ def run(scene, out_dir=None, progress=False):
     D = prob.disc
 
     def make_solver(prob):
+        fl = None
+        if f.rheology == "nonlocal":
+            # the fluidity floor is the local law's regularisation: the same viscosity cap mu_s p / delta
+            fl = Fluidity(prob.disc, law, A=mat.nonlocal_A, grain_ratio=mat.grain_diameter / d,
+                          g_min=max(f.regularisation, 1e-6) / mat.mu_s)
         return ALG2(prob, law, r0=f.augmentation, relax=f.pressure_relaxation, p_floor=f.pressure_floor,
-                    tol=f.tolerance, max_iter=f.max_iterations, phi_ref=mat.phi0, delta=f.regularisation)
+                    tol=f.tolerance, max_iter=f.max_iterations, phi_ref=mat.phi0, delta=f.regularisation,
+                    fluidity=fl)
 
     def make_filter(mesh):
         return HelmholtzFilter(mesh, f.filter_length) if f.filter_length > 0 else (lambda x: x)
@@ -159,7 +166,7 @@ def run(scene, out_dir=None, progress=False):
         out.mkdir(parents=True, exist_ok=True)
     writer = _Fields(prob, out, scene, moving=moving) if out is not None else None
     T, Xp, FX, FZ, TH, ETA = [], [], [], [], [], []
-    iters, t_solve, t_point, t_trans, nsub_tot = [], 0.0, 0.0, 0.0, 0
+    iters, t_solve, t_point, t_trans, nsub_tot, n_fluidity = [], 0.0, 0.0, 0.0, 0, 0
     V_out = M_out = M_in = 0.0
     M_start = float(np.sum(phi * tr.area))
     bar = None
@@ -175,6 +182,7 @@ def run(scene, out_dir=None, progress=False):
             iters.append(info["iterations"])
             t_solve += info["t_solve"]
             t_point += info["t_pointwise"]
+            n_fluidity += info["fluidity_newton"]
             if not info["converged"] or not np.all(np.isfinite(state["u"])):
                 hist = "; ".join(f"it {h[0]}: res {h[1]:.2e}, dF {h[2]:.2e}" for h in info["history"][-6:])
                 raise SimulationError(
@@ -283,7 +291,8 @@ def run(scene, out_dir=None, progress=False):
         eta_m=np.array(ETA) * d, delta_A_over_AP=float(dA_AP),
         cost={"cpu_seconds": time.process_time() - cpu0, "wall_seconds": time.perf_counter() - wall0,
               "steps": len(T), "newton_iterations": int(np.sum(iters)), "nonlinear_iterations": int(np.sum(iters)),
-              "nonlinear_method": "alg2", "dofs": int(D.nu + D.np_), "elements": int(D.nel),
+              "nonlinear_method": "alg2", "rheology": f.rheology, "fluidity_newton_iterations": n_fluidity,
+              "dofs": int(D.nu + D.np_), "elements": int(D.nel),
               "assembly_seconds": solver.setup_seconds, "solve_seconds": t_solve,
               "pointwise_seconds": t_point, "transport_seconds": t_trans, "transport_substeps": nsub_tot,
               **cost_top},
@@ -320,7 +329,8 @@ def _moving_step(top, ale, top_f, prob, u, Fl, phi, dt, phi_in, cfl):
 
 
 class _Fields:
-    """XDMF time series (meshio) of u, p, phi, gamma_dot, mu_eff, I; PNG snapshots; the space-time strip."""
+    """XDMF time series (meshio) of u, p, phi, gamma_dot, mu_eff, I (nonlocal law: also the fluidity g and its
+    stress ratio); PNG snapshots; the space-time strip."""
 
     def __init__(self, prob, out, scene, moving=False):
         import meshio
@@ -361,6 +371,12 @@ class _Fields:
         cd = {"p": [pel * scale_p], "phi": [phi], "gamma_dot": [gd * v / self.d], "mu_eff": [mu], "I": [I],
               "speed_lab": [speed * v]}
         pdata = {"u": U}
+        fl = solver.fluidity
+        if fl is not None and fl.g is not None:
+            # the nonlocal law's fluidity g = gamma_dot/mu [1/s] and its stress ratio mu = gamma_dot/(g + g_min)
+            pdata["fluidity"] = fl.g * v / self.d
+            ge = (fl.to_quadrature(fl.g) * D.w).sum(1) / D.area
+            cd["mu_nonlocal"] = [gd / (ge + fl.g_min)]
         if self.moving:
             pdata["mesh_dz"] = (prob.mesh.p[1] - self.z_ref) * self.d
         self.writer.write_data(t * self.d / v, point_data=pdata, cell_data=cd)

@@ -26,6 +26,10 @@ SETTINGS: dict[str, Field] = {
                             high=1.0),
     "tip_refinement": Field(float, 8.0, "", "the mesh is refined geometrically towards the plate tip "
                             "down to mesh_h / tip_refinement (1 = none)", low=1.0, high=64.0),
+    "rheology": Field(str, "local", "", "flow rule: 'local' (mu = mu_eff(phi, I), no length scale: bands as wide "
+                      "as the elements) or 'nonlocal' (granular fluidity with the cooperativity length "
+                      "xi = material.nonlocal_A d_g / sqrt(|mu - mu_qs(phi)|), Kamrin & Koval 2012; resolve xi: "
+                      "mesh_h < xi; see docs/localisation.md)", choices=("local", "nonlocal")),
     "filter_length": Field(float, 0.0, "d", "length of the Helmholtz filter of phi seen by mu_eff and "
                            "tan psi (0 = local law; > 0 gives the softening a length scale)", low=0.0, high=1.0),
     "pressure_relaxation": Field(float, 0.5, "", "relaxation of the pressure that sets the yield "

@@ -1,0 +1,175 @@
+r"""Nonlocal granular fluidity (Kamrin & Koval 2012; Henann & Kamrin 2013) for the FEM flow rule.
+
+The local law ties the stress ratio to the local rate, μ = μ_eff(φ, I). The nonlocal law writes the
+flow rule through the fluidity g = γ̇/μ and lets g diffuse over the cooperativity length ξ::
+
+    γ̇ = μ g,        ∇·(∇g) = (g − g_loc(μ, p, φ)) / ξ(μ, φ)²,        ∂g/∂n = 0 on the boundary,
+    ξ = A d_g / sqrt(|μ − μ_qs(φ)|),   μ_qs(φ) = μ_s + K (φ − φ_c),
+    g_loc = I_loc(μ, φ) sqrt(p/ρ_s) / (d_g μ),   I_loc = the inverse of μ_eff(φ, ·)  (0 for μ ≤ μ_qs),
+
+so that ξ → 0 gives back the local law exactly (g = g_loc ⇔ μ = μ_eff(φ, I)), and material below
+its yield threshold creeps where fluidity diffuses in from a flowing neighbour: a band cannot be
+narrower than a few ξ whatever the mesh. The threshold is the density-dependent one, μ_qs(φ): the
+extension of Henann & Kamrin's ξ(μ) to a critical-state material, with the published A.
+
+Discretisation (units d, v/d, ρ_s g d as in the rest of the FEM): continuous P1 g with the mass
+lumped at the vertices, so that the discrete operator K + diag(m c) is an M-matrix and g stays
+positive. For a given shear-rate field γ̇ the stress ratio follows from the flow rule itself,
+μ = γ̇ / (g + g_min), and the nodal equations
+
+    (K g)_i + m_i c_i (g_i − g_loc(γ̇_i / (g_i + g_min), p_i, φ_i)) = 0,    c_i = 1/ξ_i²
+
+are monotone in g (g_loc decreases as g grows) and are solved by Newton with c lagged per iteration.
+The flow then sees the viscosity η = p / (g + g_min): g_min = δ/μ_s is the same regularisation δ as
+the local law's (``fem.regularisation``), it caps the viscosity of material the fluidity has not
+reached (documented in docs/localisation.md; the forces do not depend on it at δ ≤ 1e-3).
+Invariance that makes the outer fixed point well behaved: scaling g by a constant leaves the
+velocity of the viscous solve, hence γ̇, unchanged; g's magnitude is fixed by the Newton solve.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+
+from csplow import rheology
+
+
+class Fluidity:
+    """The nodal nonlocal-fluidity problem on ``mesh`` for one :class:`csplow.fem.law.Law`.
+
+    ``A`` is the nonlocal amplitude, ``grain_ratio`` = d_g / d (lengths in plate depths),
+    ``g_min`` the fluidity floor (units v/d). ``update(gd_q, p_q, phi_q)`` takes quadrature-point fields
+    of the discretisation ``disc`` and returns g at its quadrature points.
+
+    >>> from skfem import MeshTri
+    >>> from csplow.fem.discrete import Discretisation
+    >>> from csplow.fem.law import Law
+    >>> m = MeshTri.init_tensor(np.linspace(0, 1, 9), np.linspace(0, 1, 9))
+    >>> D = Discretisation(m)
+    >>> law = Law(0.4, 0.7, 0.3, 0.6, 0.0, 0.0, c_I=0.01)
+    >>> fl = Fluidity(D, law, A=0.5, grain_ratio=0.05, g_min=1e-6)
+    >>> g = fl.update(np.full((D.nel, D.nq), 2.0), np.ones((D.nel, D.nq)), np.full(D.nel, 0.6))
+    >>> mu = 2.0 / (g + fl.g_min)                  # uniform shear: g = g_loc, i.e. mu = mu(I) with I = c_I gd / sqrt(p)
+    >>> bool(np.allclose(mu, law.mu_eff(0.6, 0.02), rtol=1e-8))
+    True
+    """
+
+    def __init__(self, disc, law, A, grain_ratio, g_min, tol=1e-6, max_newton=50):
+        from skfem import Basis, BilinearForm, ElementTriP1
+        from skfem.helpers import dot, grad
+
+        self.disc, self.law = disc, law
+        self.A, self.eps, self.g_min = float(A), float(grain_ratio), float(g_min)
+        self.tol, self.max_newton = tol, max_newton
+        mesh = disc.mesh
+        self.basis = Basis(mesh, ElementTriP1(), quadrature=disc.ub.quadrature)
+
+        @BilinearForm
+        def laplace(u, v, w):
+            return dot(grad(u), grad(v))
+
+        self.K = laplace.assemble(self.basis).tocsr()
+        t = mesh.t
+        self.t = t
+        # lumped P1 mass and the vertex-averaging of element means (area-weighted)
+        self.m = np.bincount(t.ravel(), weights=np.repeat(disc.area[None, :] / 3.0, 3, axis=0).ravel(),
+                             minlength=mesh.p.shape[1])
+        self.nv = mesh.p.shape[1]
+        self.g = None  # nodal fluidity, kept as the next warm start
+        self.newton_iterations = 0
+
+    # -- nodal helpers --------------------------------------------------------------------------
+    def to_nodes(self, f_q):
+        """Area-weighted vertex average of the element means of a quadrature field (nel, nq)."""
+        D = self.disc
+        fe = (f_q * D.w).sum(1) / D.area
+        w = np.repeat((fe * D.area / 3.0)[None, :], 3, axis=0).ravel()
+        return np.bincount(self.t.ravel(), weights=w, minlength=self.nv) / self.m
+
+    def to_quadrature(self, g_nodal):
+        return np.asarray(self.basis.interpolate(g_nodal))
+
+    def local(self, mu, p, phi):
+        """g_loc(μ, p, φ) in units v/d, and its derivative in μ."""
+        law = self.law
+        args = (law.mu_s, law.mu_2, law.I0, law.phi_c, law.K, law.a)
+        I = rheology.I_from_mu_eff(mu, phi, *args)
+        rate = np.sqrt(np.maximum(p, 0.0)) / law.c_I
+        # g_loc = 0 for mu <= mu_qs (I = 0): mu > 0 wherever I > 0, the guard only avoids 0/0
+        mu_ = np.where(I > 0, mu, 1.0)
+        gl = I * rate / mu_
+        h = 1e-7 * np.maximum(mu, 1e-3)
+        dI = (rheology.I_from_mu_eff(mu + h, phi, *args) - rheology.I_from_mu_eff(mu - h, phi, *args)) / (2 * h)
+        dgl = rate * (dI / mu_ - I / mu_**2)
+        return gl, dgl
+
+    def coupling(self, mu, phi):
+        """c = 1/ξ² = |μ − μ_qs(φ)| / (A d_g/d)²."""
+        law = self.law
+        mu_qs = law.mu_s + law.K * (phi - law.phi_c)
+        return np.abs(mu - mu_qs) / (self.A * self.eps) ** 2
+
+    def local_guess(self, gd, p, phi):
+        """The local law's fluidity g = γ̇/μ_eff(φ, I(γ̇, p)) (the ξ → 0 solution)."""
+        law = self.law
+        I = law.inertial(gd, np.maximum(p, 1e-12))
+        mu = np.maximum(law.mu_eff(phi, I), 1e-3)
+        return np.maximum(gd / mu - self.g_min, 0.0)
+
+    def residual(self, g, gd, p, phi):
+        """F(g) = K g + m c (g − g_loc) with μ = γ̇/(g + g_min), and what its Jacobian needs."""
+        mu = gd / (g + self.g_min)
+        gl, dgl = self.local(mu, p, phi)
+        c = self.coupling(mu, phi)
+        return self.K @ g + self.m * c * (g - gl), mu, gl, dgl, c
+
+    def solve_nodal(self, gd, p, phi, g0=None):
+        """Newton with a backtracking line search on the nodal equations for given nodal γ̇, p, φ.
+
+        The full Jacobian (with dc/dg: c depends on g through μ; lagging c stalls Newton at a few
+        per cent, the kinks of |μ − μ_qs| and of g_loc at μ_qs make the plain iteration cycle).
+        """
+        g = self.local_guess(gd, p, phi) if g0 is None else g0.copy()
+        law, Ae2 = self.law, (self.A * self.eps) ** 2
+        mu_qs = law.mu_s + law.K * (phi - law.phi_c)
+        F, mu, gl, dgl, c = self.residual(g, gd, p, phi)
+        for it in range(1, self.max_newton + 1):
+            nF = np.linalg.norm(F)
+            # relative to the size of the terms that balance (scale-free: g and g_loc may be tiny)
+            scale = np.linalg.norm(self.K @ g) + np.linalg.norm(self.m * c * g) + np.linalg.norm(self.m * c * gl)
+            if nF <= self.tol * scale + 1e-300:
+                break
+            dmu = -gd / (g + self.g_min) ** 2
+            diag = self.m * (c * (1.0 - dgl * dmu) + (g - gl) * np.sign(mu - mu_qs) / Ae2 * dmu)
+            dg = splu((self.K + sp.diags(diag)).tocsc()).solve(-F)
+            lam = 1.0
+            while True:
+                g_new = np.maximum(g + lam * dg, 0.0)
+                F_new, mu_n, gl_n, dgl_n, c_n = self.residual(g_new, gd, p, phi)
+                if np.linalg.norm(F_new) < (1.0 - 1e-4 * lam) * nF:
+                    break
+                lam *= 0.5
+                if lam < 1e-4:  # stalled on a kink at round-off level of the outer iteration: keep g
+                    self.newton_iterations += it
+                    return g
+            g, F, mu, gl, dgl, c = g_new, F_new, mu_n, gl_n, dgl_n, c_n
+        self.newton_iterations += it
+        return g
+
+    def update(self, gd_q, p_q, phi_el):
+        """g at the quadrature points for the shear rate gd_q and yield pressure p_q (nel, nq)."""
+        gd = self.to_nodes(gd_q)
+        p = self.to_nodes(p_q)
+        phi = self.to_nodes(np.repeat(np.asarray(phi_el)[:, None], self.disc.nq, axis=1))
+        self.g = self.solve_nodal(gd, p, phi, self.g)
+        return self.to_quadrature(self.g)
+
+    def viscosity(self, g_q, p_q):
+        """η = p / (g + g_min) at the quadrature points."""
+        return np.maximum(p_q, 0.0) / (g_q + self.g_min)
+
+    def length(self, mu, phi):
+        """ξ/d at given μ, φ (for reporting)."""
+        return 1.0 / np.sqrt(np.maximum(self.coupling(mu, phi), 1e-300))

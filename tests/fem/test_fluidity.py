@@ -1,0 +1,58 @@
+"""The nonlocal fluidity unit (csplow.fem.fluidity) against exact solutions.
+
+1. Uniform shear: the nonlocal term vanishes and g = g_loc, i.e. μ = μ_eff(φ, I) (the local law).
+2. A flowing strip next to unsheared material: where γ̇ = 0 the stress ratio of the flow rule is 0,
+   the coupling is the constant c = μ_qs/(A d_g)², and the fluidity that diffuses in from the strip
+   solves g'' = c g with g'(L) = 0: g = g(x_s) cosh((L − x)/ξ0)/cosh((L − x_s)/ξ0), ξ0 = A d_g/√μ_qs.
+   The lumped P1 solution converges to it at second order.
+"""
+
+import numpy as np
+import pytest
+from skfem import MeshTri
+
+from csplow.fem.discrete import Discretisation
+from csplow.fem.fluidity import Fluidity
+from csplow.fem.law import Law
+
+# phi = phi_c: the threshold mu_qs is mu_s; a dilatant law (K a > 0) exercises the quadratic inverse
+LAW = Law(mu_s=0.4, mu_2=0.7, I0=0.3, phi_c=0.6, K=2.0, a=0.2, c_I=0.01)
+A, EPS = 0.5, 0.02  # A d_g / d = 0.01
+XI0 = A * EPS / np.sqrt(LAW.mu_s)  # 0.0158
+
+
+def strip(nx, length=0.2, x_s=0.04):
+    m = MeshTri.init_tensor(np.linspace(0.0, length, nx + 1), np.linspace(0.0, 0.02, 3))
+    D = Discretisation(m)
+    fl = Fluidity(D, LAW, A=A, grain_ratio=EPS, g_min=1e-9, tol=1e-12)
+    xv = m.p[0]
+    gd = np.where(xv <= x_s + 1e-12, 5.0, 0.0)
+    g = fl.solve_nodal(gd, np.ones_like(xv), np.full_like(xv, LAW.phi_c))
+    return xv, g
+
+
+def test_uniform_shear_gives_the_local_law():
+    m = MeshTri.init_tensor(np.linspace(0, 1, 7), np.linspace(0, 1, 7))
+    D = Discretisation(m)
+    fl = Fluidity(D, LAW, A=A, grain_ratio=EPS, g_min=1e-9)
+    for gd, p in ((0.5, 0.3), (20.0, 1.0)):
+        g = fl.update(np.full((D.nel, D.nq), gd), np.full((D.nel, D.nq), p), np.full(D.nel, 0.61))
+        I = LAW.inertial(gd, p)
+        assert np.allclose(gd / (g + fl.g_min), LAW.mu_eff(0.61, I), rtol=1e-5)  # Newton tolerance 1e-6
+
+
+def _error(nx):
+    x_s, L = 0.04, 0.2  # x_s on a vertex at every level
+    xv, g = strip(nx, L, x_s)
+    gs = g[np.argmin(np.abs(xv - x_s))]
+    far = xv > x_s + 1e-12
+    exact = gs * np.cosh((L - xv[far]) / XI0) / np.cosh((L - x_s) / XI0)
+    return np.max(np.abs(g[far] - exact)) / gs
+
+
+def test_fluidity_decays_over_the_cooperativity_length():
+    """Max error relative to g at the strip's edge: < 1 % at h = ξ0/4 and second order
+    (measured 0.0038, 0.00098 at h = ξ0/2, ξ0/4: order 1.98)."""
+    e1, e2 = _error(25), _error(50)  # h = 0.008 (xi0/2), 0.004
+    assert e2 < 1e-2, e2
+    assert np.log2(e1 / e2) == pytest.approx(2.0, abs=0.3), (e1, e2)
