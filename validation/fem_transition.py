@@ -616,7 +616,11 @@ def main(argv=None):
                 row.update(front_measures(row["record"]))
         write(doc, stem)
         return 0
-    base = scene_for(mode["phi0"][0], V_REF, mode, change)
+    try:
+        base = scene_for(mode["phi0"][0], V_REF, mode, change)
+    except InputError as exc:  # e.g. a --rheology the installed FEM does not know: one line, exit code 2
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     cmd = "python validation/fem_transition.py" + (" --quick" if a.quick else "") + \
         (f" --rheology {a.rheology}" if change else "")
     meta = {"mode": "quick" if a.quick else "full", "command": cmd,
