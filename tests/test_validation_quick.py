@@ -1,4 +1,9 @@
-"""The validation scripts run: validation/fem_transition.py --quick end to end (about 60-90 s on one core)."""
+"""The validation scripts of issue 5 run end to end in their --quick modes (CI runs every one of them).
+
+Each script is run as a user would (a subprocess from the repository root) and its quick output is
+checked for the numbers it exists to produce: finite, and written by this run. Scripts that take
+--out write into a temporary folder; the others write their ``*_quick.*`` files under docs/figures/.
+"""
 
 import json
 import math
@@ -9,20 +14,56 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+FIG = ROOT / "docs" / "figures"
+
+
+def run_script(*args, timeout=1200):
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, f"exit code {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    return proc
+
+
+def fresh_json(path, start):
+    assert path.exists(), path
+    assert path.stat().st_mtime >= start - 1.0, f"{path} was not written by this run"
+    return json.loads(path.read_text())
 
 
 def test_fem_transition_quick_runs_and_writes_finite_sigma_F():
-    out = ROOT / "docs" / "figures" / "fem_transition_quick.json"
     start = time.time()
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    proc = subprocess.run([sys.executable, "validation/fem_transition.py", "--quick"], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=1200)
-    assert proc.returncode == 0, f"exit code {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
-    assert out.exists()
-    # written by this run, not left over from an earlier one
-    assert out.stat().st_mtime >= start - 1.0
-    doc = json.loads(out.read_text())
+    run_script("validation/fem_transition.py", "--quick")
+    doc = fresh_json(FIG / "fem_transition_quick.json", start)
     assert doc["rows"], "no runs in the quick json"
     for row in doc["rows"]:
         assert "error" not in row, row.get("error")
         assert row["sigma_F_N"] is not None and math.isfinite(row["sigma_F_N"]), row["phi0"]
+
+
+def test_fem_mesh_convergence_quick_compares_the_local_and_nonlocal_bands():
+    """Both laws on two levels: every run completes with a finite band width and mean force, and the
+    nonlocal band is wider than the local one (its length spreads the flow over several elements)."""
+    start = time.time()
+    run_script("validation/fem_mesh_convergence.py", "--quick")
+    doc = fresh_json(FIG / "fem_mesh_convergence_quick.json", start)
+    runs = doc["runs"]
+    assert {r["law"] for r in runs} == {"local", "nonlocal"}
+    for r in runs:
+        assert r["complete"], r.get("error")
+        assert math.isfinite(r["band_width"]) and math.isfinite(r["F_mean"]), (r["law"], r["h"])
+    w = {(r["law"], r["h"]): r["band_width"] for r in runs}
+    for h in {r["h"] for r in runs}:
+        assert w[("nonlocal", h)] > w[("local", h)], w
+
+
+def test_stability_map_quick(tmp_path):
+    start = time.time()
+    run_script("validation/stability_map.py", "--quick", "--out", str(tmp_path))
+    doc = fresh_json(tmp_path / "stability_map_quick.json", start)
+    assert doc, "empty stability map"
+
+
+def test_wellposedness_map_quick(tmp_path):
+    run_script("validation/wellposedness_map.py", "--quick", "--out", str(tmp_path))
+    rows = (tmp_path / "results" / "wellposedness.csv").read_text().splitlines()
+    assert len(rows) > 10, rows[:3]

@@ -97,8 +97,9 @@ class Recorder:
 LAWS = ("local", "filtered", "nonlocal")
 
 
-def scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, initial_outer=None, top=None):
-    sc = load_scene(scene)
+def scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, initial_outer=None, top=None,
+              overrides=None):
+    sc = load_scene(scene).with_values(overrides or {})
     d = sc.plate.depth
     ch = {"model": "fem", "material.phi0": phi0, "fem.mesh_h": h,
           "fem.filter_length": filter_length if law == "filtered" else 0.0,
@@ -111,10 +112,11 @@ def scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_ste
     return sc.with_values(ch)
 
 
-def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, initial_outer=None, top=None):
+def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, initial_outer=None, top=None,
+        overrides=None):
     from csplow.fem import run
 
-    sc = scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps, initial_outer, top)
+    sc = scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps, initial_outer, top, overrides)
     row = {"phi0": phi0, "h": h, "filter_length": filter_length if law == "filtered" else 0.0, "law": law}
     t0 = time.perf_counter()
     with Recorder() as rec:
@@ -173,6 +175,14 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
     return row
 
 
+def _is_number(text):
+    try:
+        float(text)
+        return True
+    except ValueError:
+        return False
+
+
 # ------------------------------------------------------------------------------------------ orders
 def observed_order(h, q):
     """Richardson order from three levels (h decreasing); None where undefined (non-monotone, flat)."""
@@ -222,7 +232,8 @@ def _f(v, fmt):
 
 def markdown(rows, conv, meta):
     L = [f"FEM mesh convergence ({meta['mode']} mode, `{meta['command']}`), {meta['scene']} scene "
-         f"({meta['top']} top), drag {meta['distance_d']:g} d, Δt = {meta['dt_d']:.4g} d/v, filter length "
+         f"({meta['top']} top, v = {meta.get('plate_speed', float('nan')):.4g} m/s, Fr = v/√(gd) = "
+         f"{meta.get('froude', float('nan')):.3g}), drag {meta['distance_d']:g} d, Δt = {meta['dt_d']:.4g} d/v, filter length "
          f"l = {meta['filter_length']:g} d, nonlocal A d_g = {meta['A_dg_d']:.4g} d; "
          "w, w_slope in d (normal to the band, at z = −d/2), F in ρgWd², over the second half of the drag.", "",
          "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F | ΔL/d | travel/d | steps | ALG2 its | wall [s] | outcome |",
@@ -344,12 +355,26 @@ def main(argv=None):
                     help="flow rules to compare (default: local filtered nonlocal; --quick: local nonlocal)")
     ap.add_argument("--top", choices=("fixed", "moving"), default="fixed", help="fem.top for every run (default fixed)")
     ap.add_argument("--filter-length", type=float, default=0.2, help="l in d for the filtered law (> coarsest h)")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="scene value for every run, e.g. plate.speed=0.0015 (repeatable; use with --tag)")
+    ap.add_argument("--tag", default="", help="suffix of the output names (for a variant made with --set)")
+    ap.add_argument("--add", action="store_true",
+                    help="keep the runs of the other laws from the existing output (same scene, drag, dt, levels, phi0)")
     ap.add_argument("--distance", type=float, default=2.0, help="drag distance in plate depths")
     ap.add_argument("--time-step", type=float, default=0.1, help="fem.time_step in d/v")
     a = ap.parse_args(argv)
     quick = a.quick
     levels = a.levels or ([0.14, 0.1] if quick else [0.14, 0.1, 0.07, 0.05])
-    sc0 = load_scene(a.scene)
+    overrides = {}
+    for kv in a.overrides:
+        k_, sep, v_ = kv.partition("=")
+        if not sep:
+            ap.error(f"--set needs KEY=VALUE, got {kv!r}")
+        overrides[k_.strip()] = float(v_) if _is_number(v_) else v_.strip()
+    try:
+        sc0 = load_scene(a.scene).with_values(overrides)
+    except InputError as exc:
+        ap.error(str(exc))
     phi_c = sc0.material.phi_c
     phis = a.phi0 or ([round(phi_c + 0.017, 4)] if quick else [round(phi_c + 0.017, 4), round(phi_c - 0.023, 4)])
     laws = a.laws or (["local", "nonlocal"] if quick else list(LAWS))
@@ -364,9 +389,11 @@ def main(argv=None):
     except OSError:  # pragma: no cover
         commit, dirty = "?", None
     cmd = "python validation/fem_mesh_convergence.py" + (" --quick" if quick else "") + (
-        f" --scene {a.scene}" if a.scene != "paper-bulk" else "") + (f" --laws {' '.join(laws)}" if a.laws else "")
+        f" --scene {a.scene}" if a.scene != "paper-bulk" else "") + (f" --laws {' '.join(laws)}" if a.laws else "") + "".join(
+        f" --set {kv}" for kv in a.overrides) + (f" --tag {a.tag}" if a.tag else "")
     meta = {"mode": "quick" if quick else "default", "command": cmd, "levels": levels, "phi0": phis,
-            "scene": sc0.name, "top": a.top, "laws": laws, "phi_c": phi_c,
+            "scene": sc0.name, "top": a.top, "overrides": overrides,
+            "plate_speed": sc0.plate.speed, "froude": sc0.plate.speed / math.sqrt(sc0.bed.gravity * sc0.plate.depth), "laws": laws, "phi_c": phi_c,
             "A_dg_d": sc0.material.nonlocal_A * sc0.material.grain_diameter / sc0.plate.depth,
             "filter_length": a.filter_length, "distance_d": a.distance, "dt_d": dt, "max_steps": max_steps,
             "commit": commit, "csplow_tree_modified": dirty, "z_line_d": Z_LINE,
@@ -376,18 +403,38 @@ def main(argv=None):
     for phi0 in phis:
         for law in laws:
             for h in sorted(levels, reverse=True):
-                r = one(a.scene, phi0, h, law, a.filter_length, a.distance, a.time_step, max_steps, initial_outer, a.top)
+                r = one(a.scene, phi0, h, law, a.filter_length, a.distance, a.time_step, max_steps, initial_outer, a.top,
+                        overrides)
                 rows.append(r)
                 print(json.dumps({k: v for k, v in r.items() if k not in ("profile", "x_d", "F", "theta_deg", "w_steps")}),
                       flush=True)
     meta["wall_s"] = time.perf_counter() - t_all
+    stem = "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + (
+        f"_{a.tag}" if a.tag else "") + ("_quick" if quick else "")
+    if a.add and (FIG / f"{stem}.json").exists():
+        old = json.loads((FIG / f"{stem}.json").read_text())
+        om = old["meta"]
+        # outputs from before --scene/--top were paper-bulk runs with its (fixed) top
+        om.setdefault("top", "fixed")
+        om.setdefault("scene", "paper-bulk")
+        same = all(om.get(k) == meta[k] for k in ("distance_d", "dt_d", "levels", "phi0", "top", "scene"))
+        if not same:
+            raise SystemExit(f"--add: {stem}.json was run with other settings ({ {k: om.get(k) for k in ('distance_d', 'dt_d', 'levels', 'phi0', 'top')} })")
+        kept = [r for r in old["runs"] if r["law"] not in laws]
+        rows = kept + rows
+        old_laws = om.get("laws", sorted({r["law"] for r in kept}))
+        meta["laws"] = [l_ for l_ in LAWS if l_ in set(old_laws) | set(laws)]
+        meta["earlier_runs"] = {"commit": om.get("commit"), "started_utc": om.get("started_utc"), "wall_s": om.get("wall_s"),
+                                "laws": sorted({r["law"] for r in kept})}
+        meta["command"] += " --add"
+    laws = meta["laws"]
+    rows.sort(key=lambda r: (phis.index(r["phi0"]) if r["phi0"] in phis else 99, LAWS.index(r["law"]), -r["h"]))
     conv = []
     for phi0 in phis:
         for law in laws:
             rr = [r for r in rows if r["phi0"] == phi0 and r["law"] == law]
             conv.append({"phi0": phi0, "law": law, **{k: convergence(rr, k) for k in ("band_width", "F_mean", "sigma_F",
                                                                                      "band_width_slope")}})
-    stem = "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + ("_quick" if quick else "")
     FIG.mkdir(parents=True, exist_ok=True)
     (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "runs": rows, "convergence": conv}, indent=1,
                                                  default=lambda o: None))

@@ -1,5 +1,7 @@
 """What the local law does under refinement (issue 5; docs/localisation.md): the shear band in dense
-material is as wide as the elements, while its position does not depend on the mesh.
+material is as wide as the elements, while its position does not depend on the mesh. And what the
+nonlocal (fluidity) law does where its length is resolved: a band many elements wide whose width
+stays put when the mesh is halved.
 
 Dense paper-bulk (φ0 = 0.62 > φc), the plow's initial state (held Rankine-like yield pressure, four
 held-pressure solves as the plow settles it), h = 0.14 d and 0.07 d. Measured: band width
@@ -13,6 +15,7 @@ import pytest
 from csplow import load_scene
 from csplow.fem.alg2 import ALG2
 from csplow.fem.band import band_width, speed_profile
+from csplow.fem.fluidity import Fluidity
 from csplow.fem.law import Law
 from csplow.fem.plow import band_geometry
 from csplow.fem.problem import PlowProblem
@@ -20,18 +23,24 @@ from csplow.fem.problem import PlowProblem
 PHI0 = 0.62
 
 
-def initial_band(h):
-    sc = load_scene("paper-bulk").with_values({"model": "fem", "material.phi0": PHI0})
+def initial_band(h, scene="paper-bulk", phi0=PHI0, nonlocal_law=False, solves=4):
+    sc = load_scene(scene).with_values({"model": "fem", "material.phi0": phi0})
     f = sc.fem
-    pb = PlowProblem(h=h, grading=f.mesh_grading, length=f.domain_length, depth=f.domain_depth,
+    pb = PlowProblem(h=h, grading=f.mesh_grading, length=3.0, depth=f.domain_depth,
                      wall_friction=sc.plate.wall_friction, tip_ratio=f.tip_refinement)
-    s = ALG2(pb, Law.from_scene(sc), r0=f.augmentation, relax=f.pressure_relaxation, tol=1e-3, max_iter=3000,
-             phi_ref=PHI0, delta=f.regularisation)
+    law = Law.from_scene(sc)
+    fl = None
+    if nonlocal_law:
+        m = sc.material
+        fl = Fluidity(pb.disc, law, A=m.nonlocal_A, grain_ratio=m.grain_diameter / sc.plate.depth,
+                      g_min=f.regularisation / m.mu_s)
+    s = ALG2(pb, law, r0=f.augmentation, relax=f.pressure_relaxation, tol=1e-3, max_iter=3000,
+             phi_ref=phi0, delta=f.regularisation, fluidity=fl)
     s.lag_pressure = True
     st = s.initial_state()
-    st["py"] = 2.0 * PHI0 * np.maximum(-pb.zq, 0.0)
-    phi = np.full(pb.disc.nel, PHI0)
-    for _ in range(4):
+    st["py"] = 2.0 * phi0 * np.maximum(-pb.zq, 0.0)
+    phi = np.full(pb.disc.nel, phi0)
+    for _ in range(solves):
         st, info = s.solve(phi, st, dt=f.time_step)
         assert info["converged"]
     theta, _, _ = band_geometry(pb, st["u"], f.band_threshold)
@@ -56,3 +65,13 @@ def test_band_width_follows_the_element_size(bands):
 def test_band_position_does_not_depend_on_the_mesh(bands):
     """Where the band crosses half depth moves by less than 3 % of d (measured 0.8 %)."""
     assert abs(bands[0.07]["x_band"] - bands[0.14]["x_band"]) < 0.03, bands
+
+
+def test_nonlocal_band_keeps_its_width_where_xi_is_resolved():
+    """dem-plow (16-grain plate: A d_g = 0.03 d, xi ~ 0.1-0.3 d in the band), dense phi0 = 0.83 > phi_c:
+    the nonlocal band is 4-8 elements wide and halving h changes its width by < 15 % (measured 0.599 ->
+    0.545 d, 0.91x; the local law on paper-bulk: 0.62x)."""
+    b = {h: initial_band(h, "dem-plow", 0.83, nonlocal_law=True, solves=6) for h in (0.14, 0.07)}
+    w1, w2 = b[0.14]["w"], b[0.07]["w"]
+    assert 0.85 < w2 / w1 < 1.0, (w1, w2)
+    assert w2 / 0.07 > 4.0, w2
