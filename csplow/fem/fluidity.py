@@ -19,10 +19,11 @@ positive. For a given shear-rate field γ̇ the stress ratio follows from the fl
 
     (K g)_i + m_i c_i (g_i − g_loc(γ̇_i / (g_i + g_min), p_i, φ_i)) = 0,    c_i = 1/ξ_i²
 
-are monotone in g (g_loc decreases as g grows) and are solved by Newton with c lagged per iteration.
+are monotone in g (g_loc decreases as g grows) and are solved by Newton (full Jacobian, including c's
+dependence on g) with a backtracking line search.
 The flow then sees the viscosity η = p / (g + g_min): g_min = δ/μ_s is the same regularisation δ as
 the local law's (``fem.regularisation``), it caps the viscosity of material the fluidity has not
-reached (documented in docs/localisation.md; the forces do not depend on it at δ ≤ 1e-3).
+reached (its effect on force and band width is measured in docs/fem.md "Nonlocal flow rule").
 Invariance that makes the outer fixed point well behaved: scaling g by a constant leaves the
 velocity of the viscous solve, hence γ̇, unchanged; g's magnitude is fixed by the Newton solve.
 """
@@ -37,7 +38,7 @@ from csplow import rheology
 
 
 class Fluidity:
-    """The nodal nonlocal-fluidity problem on ``mesh`` for one :class:`csplow.fem.law.Law`.
+    """The nodal nonlocal-fluidity problem on the mesh of ``disc`` for one :class:`csplow.fem.law.Law`.
 
     ``A`` is the nonlocal amplitude, ``grain_ratio`` = d_g / d (lengths in plate depths),
     ``g_min`` the fluidity floor (units v/d). ``update(gd_q, p_q, phi_q)`` takes quadrature-point fields
