@@ -390,7 +390,10 @@ def main(argv=None):
         commit, dirty = "?", None
     cmd = "python validation/fem_mesh_convergence.py" + (" --quick" if quick else "") + (
         f" --scene {a.scene}" if a.scene != "paper-bulk" else "") + (f" --laws {' '.join(laws)}" if a.laws else "") + "".join(
-        f" --set {kv}" for kv in a.overrides) + (f" --tag {a.tag}" if a.tag else "")
+        f" --set {kv}" for kv in a.overrides) + (f" --tag {a.tag}" if a.tag else "") + (
+        f" --phi0 {' '.join(f'{p:g}' for p in a.phi0)}" if a.phi0 else "") + (
+        f" --levels {' '.join(f'{h:g}' for h in a.levels)}" if a.levels else "") + (
+        f" --distance {a.distance:g}" if a.distance != 2.0 else "")
     meta = {"mode": "quick" if quick else "default", "command": cmd, "levels": levels, "phi0": phis,
             "scene": sc0.name, "top": a.top, "overrides": overrides,
             "plate_speed": sc0.plate.speed, "froude": sc0.plate.speed / math.sqrt(sc0.bed.gravity * sc0.plate.depth), "laws": laws, "phi_c": phi_c,
