@@ -401,6 +401,26 @@ def main(argv=None):
             "filter_length": a.filter_length, "distance_d": a.distance, "dt_d": dt, "max_steps": max_steps,
             "commit": commit, "csplow_tree_modified": dirty, "z_line_d": Z_LINE,
             "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
+    stem = "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + (
+        f"_{a.tag}" if a.tag else "") + ("_quick" if quick else "")
+    kept = []
+    if a.add and (FIG / f"{stem}.json").exists():
+        # checked before any run: the kept runs must be comparable with the new ones
+        old = json.loads((FIG / f"{stem}.json").read_text())
+        om = old["meta"]
+        # outputs from before --scene/--top were paper-bulk runs with its (fixed) top
+        om.setdefault("top", "fixed")
+        om.setdefault("scene", "paper-bulk")
+        keys = ("distance_d", "dt_d", "levels", "phi0", "top", "scene")
+        if not all(om.get(k) == meta[k] for k in keys):
+            ap.error(f"--add: {stem}.json was run with other settings ({ {k: om.get(k) for k in keys} }); "
+                     f"this run: { {k: meta[k] for k in keys} }")
+        kept = [r for r in old["runs"] if r["law"] not in laws]
+        old_laws = om.get("laws", sorted({r["law"] for r in kept}))
+        meta["laws"] = [l_ for l_ in LAWS if l_ in set(old_laws) | set(laws)]
+        meta["earlier_runs"] = {"commit": om.get("commit"), "started_utc": om.get("started_utc"), "wall_s": om.get("wall_s"),
+                                "laws": sorted({r["law"] for r in kept})}
+        meta["command"] += " --add"
     t_all = time.perf_counter()
     rows = []
     for phi0 in phis:
@@ -412,24 +432,7 @@ def main(argv=None):
                 print(json.dumps({k: v for k, v in r.items() if k not in ("profile", "x_d", "F", "theta_deg", "w_steps")}),
                       flush=True)
     meta["wall_s"] = time.perf_counter() - t_all
-    stem = "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + (
-        f"_{a.tag}" if a.tag else "") + ("_quick" if quick else "")
-    if a.add and (FIG / f"{stem}.json").exists():
-        old = json.loads((FIG / f"{stem}.json").read_text())
-        om = old["meta"]
-        # outputs from before --scene/--top were paper-bulk runs with its (fixed) top
-        om.setdefault("top", "fixed")
-        om.setdefault("scene", "paper-bulk")
-        same = all(om.get(k) == meta[k] for k in ("distance_d", "dt_d", "levels", "phi0", "top", "scene"))
-        if not same:
-            raise SystemExit(f"--add: {stem}.json was run with other settings ({ {k: om.get(k) for k in ('distance_d', 'dt_d', 'levels', 'phi0', 'top')} })")
-        kept = [r for r in old["runs"] if r["law"] not in laws]
-        rows = kept + rows
-        old_laws = om.get("laws", sorted({r["law"] for r in kept}))
-        meta["laws"] = [l_ for l_ in LAWS if l_ in set(old_laws) | set(laws)]
-        meta["earlier_runs"] = {"commit": om.get("commit"), "started_utc": om.get("started_utc"), "wall_s": om.get("wall_s"),
-                                "laws": sorted({r["law"] for r in kept})}
-        meta["command"] += " --add"
+    rows = kept + rows
     laws = meta["laws"]
     rows.sort(key=lambda r: (phis.index(r["phi0"]) if r["phi0"] in phis else 99, LAWS.index(r["law"]), -r["h"]))
     conv = []
