@@ -92,8 +92,8 @@ class Fluidity:
     def to_quadrature(self, g_nodal):
         return np.asarray(self.basis.interpolate(g_nodal))
 
-    def local(self, mu, p, phi):
-        """g_loc(μ, p, φ) in units v/d, and its derivative in μ."""
+    def local(self, mu, p, phi, derivative=False):
+        """g_loc(μ, p, φ) in units v/d (and dg_loc/dμ with ``derivative``, for the Jacobian only)."""
         law = self.law
         args = (law.mu_s, law.mu_2, law.I0, law.phi_c, law.K, law.a)
         I = rheology.I_from_mu_eff(mu, phi, *args)
@@ -101,16 +101,20 @@ class Fluidity:
         # g_loc = 0 for mu <= mu_qs (I = 0): mu > 0 wherever I > 0, the guard only avoids 0/0
         mu_ = np.where(I > 0, mu, 1.0)
         gl = I * rate / mu_
+        if not derivative:
+            return gl
         h = 1e-7 * np.maximum(mu, 1e-3)
         dI = (rheology.I_from_mu_eff(mu + h, phi, *args) - rheology.I_from_mu_eff(mu - h, phi, *args)) / (2 * h)
-        dgl = rate * (dI / mu_ - I / mu_**2)
-        return gl, dgl
+        return gl, rate * (dI / mu_ - I / mu_**2)
+
+    def threshold(self, phi):
+        """The density-dependent yield threshold μ_qs(φ) = μ_s + K (φ − φ_c)."""
+        law = self.law
+        return rheology.mu_quasistatic(phi, law.mu_s, law.phi_c, law.K)
 
     def coupling(self, mu, phi):
         """c = 1/ξ² = |μ − μ_qs(φ)| / (A d_g/d)²."""
-        law = self.law
-        mu_qs = law.mu_s + law.K * (phi - law.phi_c)
-        return np.abs(mu - mu_qs) / (self.A * self.eps) ** 2
+        return np.abs(mu - self.threshold(phi)) / (self.A * self.eps) ** 2
 
     def local_guess(self, gd, p, phi):
         """The local law's fluidity g = γ̇/μ_eff(φ, I(γ̇, p)) (the ξ → 0 solution)."""
@@ -120,11 +124,11 @@ class Fluidity:
         return np.maximum(gd / mu - self.g_min, 0.0)
 
     def residual(self, g, gd, p, phi):
-        """F(g) = K g + m c (g − g_loc) with μ = γ̇/(g + g_min), and what its Jacobian needs."""
+        """F(g) = K g + m c (g − g_loc) with μ = γ̇/(g + g_min); also returns μ, g_loc and c."""
         mu = gd / (g + self.g_min)
-        gl, dgl = self.local(mu, p, phi)
+        gl = self.local(mu, p, phi)
         c = self.coupling(mu, phi)
-        return self.K @ g + self.m * c * (g - gl), mu, gl, dgl, c
+        return self.K @ g + self.m * c * (g - gl), mu, gl, c
 
     def solve_nodal(self, gd, p, phi, g0=None):
         """Newton with a backtracking line search on the nodal equations for given nodal γ̇, p, φ.
@@ -133,9 +137,9 @@ class Fluidity:
         per cent, the kinks of |μ − μ_qs| and of g_loc at μ_qs make the plain iteration cycle).
         """
         g = self.local_guess(gd, p, phi) if g0 is None else g0.copy()
-        law, Ae2 = self.law, (self.A * self.eps) ** 2
-        mu_qs = law.mu_s + law.K * (phi - law.phi_c)
-        F, mu, gl, dgl, c = self.residual(g, gd, p, phi)
+        Ae2 = (self.A * self.eps) ** 2
+        mu_qs = self.threshold(phi)
+        F, mu, gl, c = self.residual(g, gd, p, phi)
         for it in range(1, self.max_newton + 1):
             nF = np.linalg.norm(F)
             # relative to the size of the terms that balance (scale-free: g and g_loc may be tiny)
@@ -143,19 +147,20 @@ class Fluidity:
             if nF <= self.tol * scale + 1e-300:
                 break
             dmu = -gd / (g + self.g_min) ** 2
+            _, dgl = self.local(mu, p, phi, derivative=True)
             diag = self.m * (c * (1.0 - dgl * dmu) + (g - gl) * np.sign(mu - mu_qs) / Ae2 * dmu)
             dg = splu((self.K + sp.diags(diag)).tocsc()).solve(-F)
             lam = 1.0
             while True:
                 g_new = np.maximum(g + lam * dg, 0.0)
-                F_new, mu_n, gl_n, dgl_n, c_n = self.residual(g_new, gd, p, phi)
+                F_new, mu_n, gl_n, c_n = self.residual(g_new, gd, p, phi)
                 if np.linalg.norm(F_new) < (1.0 - 1e-4 * lam) * nF:
                     break
                 lam *= 0.5
                 if lam < 1e-4:  # stalled on a kink at round-off level of the outer iteration: keep g
                     self.newton_iterations += it
                     return g
-            g, F, mu, gl, dgl, c = g_new, F_new, mu_n, gl_n, dgl_n, c_n
+            g, F, mu, gl, c = g_new, F_new, mu_n, gl_n, c_n
         self.newton_iterations += it
         return g
 
