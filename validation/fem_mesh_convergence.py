@@ -29,9 +29,9 @@ Definitions (lengths in plate depths d, forces in rho g W d^2 = scene.force_scal
   (Richardson; for a constant ratio r it is log(|q_k - q_k+1| / |q_k+1 - q_k+2|) / log r); undefined
   where the differences change sign (non-monotone sequence). w ~ h^alpha: least-squares log-log slope.
 
-The fields are read without changing the solver: the script wraps csplow.fem.plow.band_geometry (called
-once per step with the problem and the velocity) and the ALG2 class's solve (the plate force per step),
-so a run that fails keeps the record up to its failure.
+The fields are read without changing the solver, through csplow.fem.run's per-step callback (on_step: the
+problem, the velocity and the plate force of every step), so a run that fails keeps the record up to its
+failure.
 """
 
 from __future__ import annotations
@@ -55,46 +55,24 @@ FIG = ROOT / "docs" / "figures"
 
 # ------------------------------------------------------------------------------------------ measuring
 class Recorder:
-    """Wraps csplow.fem.plow's band_geometry and ALG2.solve for one run: per step the plate force (rho_s g d^2
-    per unit width, as the solver reports it), theta and the band width; the last speed profile."""
+    """Per step of one run (csplow.fem.run's ``on_step``): the plate force (rho_s g d^2 per unit width, as the
+    solver reports it), theta and the band width; and the last speed profile."""
 
     def __init__(self):
-        import csplow.fem.plow as plow
-
-        self.plow = plow
         self.steps = []
         self.profile = None
-        self._F = math.nan
 
-    def __enter__(self):
-        plow, rec = self.plow, self
-        self._bg, self._alg2 = plow.band_geometry, plow.ALG2
-
-        class Recording(self._alg2):
-            def solve(self, *a, **k):
-                state, info = super().solve(*a, **k)
-                rec._F = float(info["F_x"])
-                rec._it = int(info["iterations"])
-                return state, info
-
-        def band_geometry(prob, u, threshold):
-            out = rec._bg(prob, u, threshold)
-            xs, s = speed_profile(prob, u)
-            bw = band_width(xs, s, out[0])
-            rec.steps.append({"F": rec._F, "theta": float(out[0]), "iterations": rec._it, **bw})
-            rec.profile = (xs, s, float(out[0]))
-            return out
-
-        plow.band_geometry, plow.ALG2 = band_geometry, Recording
-        return self
-
-    def __exit__(self, *exc):
-        self.plow.band_geometry, self.plow.ALG2 = self._bg, self._alg2
-        return False
+    def __call__(self, step):
+        xs, s = speed_profile(step.problem, step.state["u"])
+        bw = band_width(xs, s, step.theta)
+        self.steps.append({"F": float(step.info["F_x"]), "theta": float(step.theta),
+                           "iterations": int(step.info["iterations"]), **bw})
+        self.profile = (xs, s, float(step.theta))
 
 
 # ------------------------------------------------------------------------------------------ one run
 LAWS = ("local", "filtered", "nonlocal")
+QUANTITIES = ("band_width", "F_mean", "sigma_F", "delta_L_d", "band_width_slope")  # with observed orders
 
 
 def scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, initial_outer=None, top=None,
@@ -119,13 +97,13 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
     sc = scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps, initial_outer, top, overrides)
     row = {"phi0": phi0, "h": h, "filter_length": filter_length if law == "filtered" else 0.0, "law": law}
     t0 = time.perf_counter()
-    with Recorder() as rec:
-        try:
-            r = run(sc)
-            row["error"] = None
-        except (SimulationError, InputError, FloatingPointError, np.linalg.LinAlgError) as exc:
-            r = None
-            row["error"] = f"{type(exc).__name__}: {exc}"
+    rec = Recorder()
+    try:
+        r = run(sc, on_step=rec)
+        row["error"] = None
+    except (SimulationError, InputError, FloatingPointError, np.linalg.LinAlgError) as exc:
+        r = None
+        row["error"] = f"{type(exc).__name__}: {exc}"
     row["wall_s"] = time.perf_counter() - t0
     st = rec.steps
     dt = time_step if max_steps else None
@@ -235,7 +213,8 @@ def markdown(rows, conv, meta):
          f"({meta['top']} top, v = {meta.get('plate_speed', float('nan')):.4g} m/s, Fr = v/√(gd) = "
          f"{meta.get('froude', float('nan')):.3g}), drag {meta['distance_d']:g} d, Δt = {meta['dt_d']:.4g} d/v, filter length "
          f"l = {meta['filter_length']:g} d, nonlocal A d_g = {meta['A_dg_d']:.4g} d; "
-         "w, w_slope in d (normal to the band, at z = −d/2), F in ρgWd², over the second half of the drag.", "",
+         "w, w_slope in d (normal to the band, at z = −d/2), F in ρgWd², over the second half of the drag."
+         + (" **Partial: the study is still running or was stopped.**" if meta.get("partial") else ""), "",
          "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F | ΔL/d | travel/d | steps | ALG2 its | wall [s] | outcome |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -243,7 +222,7 @@ def markdown(rows, conv, meta):
         out = "ok" if r["complete"] else "failed: " + r["error"].split(";")[0][:110]
         dl = r.get("delta_L_d")
         dls = _f(dl, ".3f") if dl is not None else f"— ({r.get('n_crossings', 0)} crossing{'s' if r.get('n_crossings', 0) != 1 else ''})"
-        L.append(f"| {r['phi0']:.2f} | {r['law']} | {r['h']:g} | {r.get('elements', '—')} | {_f(w, '.4f')} | "
+        L.append(f"| {r['phi0']:.4g} | {r['law']} | {r['h']:g} | {r.get('elements', '—')} | {_f(w, '.4f')} | "
                  f"{_f(None if w is None else w / r['h'], '.2f')} | {_f(r.get('band_width_slope'), '.4f')} | "
                  f"{_f(r.get('F_mean'), '.4f')} | {_f(r.get('sigma_F'), '.4f')} | {dls} | {r['travel_d']:.2f} | "
                  f"{r['steps']} | {r.get('iterations', '—')} | {r['wall_s']:.0f} | {out} |")
@@ -252,11 +231,13 @@ def markdown(rows, conv, meta):
           "| φ0 | law | quantity | levels h/d | successive changes | orders | α | extrapolated |",
           "|---|---|---|---|---|---|---|---|"]
     for c in conv:
-        for key, name in (("band_width", "w"), ("F_mean", "⟨F⟩"), ("sigma_F", "σ_F")):
-            cv = c[key]
+        for key, name in (("band_width", "w"), ("F_mean", "⟨F⟩"), ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d")):
+            cv = c.get(key)
+            if cv is None:  # outputs written before ΔL had orders
+                continue
             if len(cv["h"]) < 2:
                 continue
-            L.append(f"| {c['phi0']:.2f} | {c['law']} | {name} | {', '.join(f'{v:g}' for v in cv['h'])} | "
+            L.append(f"| {c['phi0']:.4g} | {c['law']} | {name} | {', '.join(f'{v:g}' for v in cv['h'])} | "
                      f"{', '.join(f'{v:+.4f}' for v in cv['changes'])} | "
                      f"{', '.join(_f(o, '.2f') for o in cv['orders']) or '—'} | {_f(cv.get('loglog_slope'), '.2f')} | "
                      f"{_f(cv.get('extrapolated'), '.4f')} |")
@@ -279,7 +260,7 @@ def figure(rows, meta, path):
     hs = sorted({r["h"] for r in rows})
     for c in cases:
         rr = sorted([r for r in rows if (r["phi0"], r["law"]) == c], key=lambda r: r["h"])
-        lab = f"φ0 = {c[0]:.2f}, {c[1]}" + (f" (l = {meta['filter_length']:g} d)" if c[1] == "filtered" else "")
+        lab = f"φ0 = {c[0]:.4g}, {c[1]}" + (f" (l = {meta['filter_length']:g} d)" if c[1] == "filtered" else "")
         for k, (key, a) in enumerate((("band_width", ax[0, 0]), ("F_mean", ax[0, 1]), ("sigma_F", ax[0, 2]))):
             ok = [r for r in rr if r["complete"] and r.get(key) is not None]
             a.plot([r["h"] for r in ok], [r[key] for r in ok], marker=mk[c[1]], color=col[c], label=lab,
@@ -328,7 +309,7 @@ def figure(rows, meta, path):
         a.set_xlim(-0.4, 0.3)
         a.set_xlabel("distance normal to the band / d (along z = −d/2, centred on s = U/2)")
         a.set_ylabel("lab-frame speed / v")
-        a.set_title(f"({'de'[j]}) φ0 = {dense:.2f}, {law} law: speed across the band")
+        a.set_title(f"({'de'[j]}) φ0 = {dense:.4g}, {law} law: speed across the band")
         a.legend(fontsize=7)
     a = ax[1, 2]
     for r in sorted([r for r in rows if r["phi0"] == dense], key=lambda r: (r["law"], -r["h"])):
@@ -337,7 +318,7 @@ def figure(rows, meta, path):
                label=f"{r['law']}, h = {r['h']:g}" + ("" if r["complete"] else " ✗"))
     a.set_xlabel("plate travel / d")
     a.set_ylabel(r"$F_x / \rho g W d^2$")
-    a.set_title(f"(f) φ0 = {dense:.2f}: force history (" + ", ".join(f"{dash[l_]} {l_}" for l_ in meta["laws"]) + ")")
+    a.set_title(f"(f) φ0 = {dense:.4g}: force history (" + ", ".join(f"{dash[l_]} {l_}" for l_ in meta["laws"]) + ")")
     a.legend(fontsize=6, ncol=2)
     fig.suptitle(f"FEM plow mesh convergence, {meta['scene']} scene, {meta['top']} top ({meta['mode']} mode)", fontsize=11)
     fig.tight_layout()
@@ -362,7 +343,11 @@ def main(argv=None):
                     help="keep the runs of the other laws from the existing output (same scene, drag, dt, levels, phi0)")
     ap.add_argument("--distance", type=float, default=2.0, help="drag distance in plate depths")
     ap.add_argument("--time-step", type=float, default=0.1, help="fem.time_step in d/v")
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
+    ap.add_argument("--replot", action="store_true", help="table, orders and figure again from the stored json")
     a = ap.parse_args(argv)
+    if a.jobs < 1:
+        ap.error(f"--jobs must be >= 1, got {a.jobs}")
     quick = a.quick
     levels = a.levels or ([0.14, 0.1] if quick else [0.14, 0.1, 0.07, 0.05])
     overrides = {}
@@ -403,6 +388,12 @@ def main(argv=None):
             "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
     stem = "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + (
         f"_{a.tag}" if a.tag else "") + ("_quick" if quick else "")
+    if a.replot:
+        if not (FIG / f"{stem}.json").exists():
+            ap.error(f"--replot: no {stem}.json in {FIG}; run the study first")
+        old = json.loads((FIG / f"{stem}.json").read_text())
+        write(stem, old["meta"], old["runs"], old["meta"]["phi0"])
+        return
     kept = []
     if a.add and (FIG / f"{stem}.json").exists():
         # checked before any run: the kept runs must be comparable with the new ones
@@ -422,33 +413,64 @@ def main(argv=None):
                                 "laws": sorted({r["law"] for r in kept})}
         meta["command"] += " --add"
     t_all = time.perf_counter()
+    cases = [(phi0, law, h) for phi0 in phis for law in laws for h in sorted(levels, reverse=True)]
+
+    def finish(rows, partial):
+        rows = kept + rows
+        rows.sort(key=lambda r: (phis.index(r["phi0"]) if r["phi0"] in phis else 99, LAWS.index(r["law"]), -r["h"]))
+        meta["wall_s"] = time.perf_counter() - t_all
+        meta["partial"] = partial
+        write(stem, meta, rows, phis, with_figure=not partial)
+
     rows = []
-    for phi0 in phis:
-        for law in laws:
-            for h in sorted(levels, reverse=True):
-                r = one(a.scene, phi0, h, law, a.filter_length, a.distance, a.time_step, max_steps, initial_outer, a.top,
-                        overrides)
-                rows.append(r)
-                print(json.dumps({k: v for k, v in r.items() if k not in ("profile", "x_d", "F", "theta_deg", "w_steps")}),
-                      flush=True)
-    meta["wall_s"] = time.perf_counter() - t_all
-    rows = kept + rows
+    for r in run_cases(cases, a, max_steps, initial_outer, overrides):
+        rows.append(r)
+        print(json.dumps({k: v for k, v in r.items() if k not in ("profile", "x_d", "F", "theta_deg", "w_steps")}),
+              flush=True)
+        if len(rows) < len(cases):
+            finish(rows, partial=True)  # a study stopped half-way keeps what it has measured
+    finish(rows, partial=False)
+    print(f"total wall {meta['wall_s']:.0f} s")
+
+
+def run_cases(cases, a, max_steps, initial_outer, overrides):
+    """The runs of the study, one after another or (``--jobs`` > 1) in worker processes of one thread each;
+    yields each row as it completes, finest meshes started first."""
+    args = [(a.scene, phi0, h, law, a.filter_length, a.distance, a.time_step, max_steps, initial_outer, a.top,
+             overrides) for phi0, law, h in cases]
+    if a.jobs <= 1:
+        for arg in args:
+            yield one(*arg)
+        return
+    import multiprocessing as mp
+    import os
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ[var] = "1"  # read by the spawned workers' BLAS and PARDISO when they load
+    with ProcessPoolExecutor(a.jobs, mp_context=mp.get_context("spawn")) as pool:
+        futs = [pool.submit(one, *arg) for arg in sorted(args, key=lambda arg: arg[2])]
+        for fut in as_completed(futs):
+            yield fut.result()
+
+
+def write(stem, meta, rows, phis, with_figure=True):
+    """The study's json, table and (``with_figure``) figure from its rows."""
     laws = meta["laws"]
-    rows.sort(key=lambda r: (phis.index(r["phi0"]) if r["phi0"] in phis else 99, LAWS.index(r["law"]), -r["h"]))
     conv = []
     for phi0 in phis:
         for law in laws:
             rr = [r for r in rows if r["phi0"] == phi0 and r["law"] == law]
-            conv.append({"phi0": phi0, "law": law, **{k: convergence(rr, k) for k in ("band_width", "F_mean", "sigma_F",
-                                                                                     "band_width_slope")}})
+            conv.append({"phi0": phi0, "law": law, **{k: convergence(rr, k) for k in QUANTITIES}})
     FIG.mkdir(parents=True, exist_ok=True)
     (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "runs": rows, "convergence": conv}, indent=1,
                                                  default=lambda o: None))
     md = markdown(rows, conv, meta)
     (FIG / f"{stem}.md").write_text(md)
-    figure(rows, meta, FIG / f"{stem}.png")
-    print(md)
-    print(f"total wall {meta['wall_s']:.0f} s")
+    if not meta.get("partial"):
+        print(md)
+    if with_figure:
+        figure(rows, meta, FIG / f"{stem}.png")
 
 
 if __name__ == "__main__":

@@ -94,36 +94,19 @@ PAPER_S = 0.004         # width of the paper's stationary-fraction law drawn for
 
 # ------------------------------------------------------------------------------------- measuring
 class FrontRecorder:
-    """Records η̃ (the front at half depth resolved inside the elements) at every step of a FEM run.
+    """Records η̃ (the front at half depth resolved inside the elements) at every step of a FEM run, as
+    csplow.fem.run's per-step callback (``on_step``); the record is in plate depths, in the plate's frame."""
 
-    It wraps csplow.fem.plow.band_geometry, which the plow calls once per step with the problem and the
-    velocity, and leaves the solver itself alone; the record is in plate depths, in the plate's frame.
-    """
-
-    def __init__(self):
-        import csplow.fem.plow as plow
-
-        self.plow = plow
+    def __init__(self, threshold):
+        self.threshold = threshold
         self.x_front = []
 
-    def __enter__(self):
+    def __call__(self, step):
         from csplow.fem.band import Z_LINE, speed_profile
 
-        rec, original = self, self.plow.band_geometry
-        self._original = original
-
-        def band_geometry(prob, u, threshold):
-            out = original(prob, u, threshold)
-            xs, s = speed_profile(prob, u, z=Z_LINE, x_max=prob.length - 1e-6, n=PROBES)
-            rec.x_front.append(resolved_front(xs, s, threshold))
-            return out
-
-        self.plow.band_geometry = band_geometry
-        return self
-
-    def __exit__(self, *exc):
-        self.plow.band_geometry = self._original
-        return False
+        prob = step.problem
+        xs, s = speed_profile(prob, step.state["u"], z=Z_LINE, x_max=prob.length - 1e-6, n=PROBES)
+        self.x_front.append(resolved_front(xs, s, self.threshold))
 
 
 def resolved_front(xs, s, threshold):
@@ -243,13 +226,13 @@ def one(phi0, speed, mode, rheology_change, wall_friction=None):
            "wall_friction": sc.plate.wall_friction, "force_scale_N": sc.force_scale,
            "wedge": wedge_reference(sc)}
     t0, c0 = time.perf_counter(), time.process_time()
-    with FrontRecorder() as fr:
-        try:
-            r = run(sc)
-        except (SimulationError, InputError, FloatingPointError, np.linalg.LinAlgError) as exc:
-            row.update(error=f"{type(exc).__name__}: {str(exc)[:300]}", wall_s=time.perf_counter() - t0,
-                       steps_done=len(fr.x_front))
-            return row
+    fr = FrontRecorder(sc.fem.band_threshold)
+    try:
+        r = run(sc, on_step=fr)
+    except (SimulationError, InputError, FloatingPointError, np.linalg.LinAlgError) as exc:
+        row.update(error=f"{type(exc).__name__}: {str(exc)[:300]}", wall_s=time.perf_counter() - t0,
+                   steps_done=len(fr.x_front))
+        return row
     row.update(wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0, steps=r.cost["steps"],
                iterations=r.cost["nonlinear_iterations"], elements=r.cost["elements"], dofs=r.cost["dofs"])
     if len(fr.x_front) != r.x.size:  # pragma: no cover - the plow measures the band once per recorded step

@@ -11,6 +11,7 @@ operators (and the one factorisation) on the moved mesh before the next solve.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -96,8 +97,27 @@ def _settings(scene):
     return f, H
 
 
-def run(scene, out_dir=None, progress=False):
-    """Run the FEM on ``scene``; see the module docstring and docs/fem.md."""
+@dataclass(frozen=True)
+class Step:
+    """What a plow step hands to ``run(..., on_step=...)``: the step number ``n``, the plate travel ``x``
+    (in d; time in d/v), the problem it was solved on (the moved one with the moving top), the converged
+    ALG2 state (``state["u"]``: the P2 velocity in the plate's frame, in v) and its info (``info["F_x"]``:
+    the plate force in ρ_s g d² per unit width), and the fitted band angle ``theta`` in degrees."""
+
+    n: int
+    x: float
+    problem: PlowProblem
+    state: dict
+    info: dict
+    theta: float
+
+
+def run(scene, out_dir=None, progress=False, on_step=None):
+    """Run the FEM on ``scene``; see the module docstring and docs/fem.md.
+
+    ``on_step``: called with a :class:`Step` after every recorded step (n = 0 is the initial state), for
+    measurements that the run itself does not make (validation/fem_transition.py, fem_mesh_convergence.py);
+    the solver never reads anything back from it."""
     cpu0, wall0 = time.process_time(), time.perf_counter()
     f, H = _settings(scene)
     mat, plate = scene.material, scene.plate
@@ -199,6 +219,8 @@ def run(scene, out_dir=None, progress=False):
             FZ.append(info["F_z"])
             TH.append(theta)
             ETA.append(t_n + x_half)
+            if on_step is not None:
+                on_step(Step(n, t_n, prob, state, info, theta))
             if writer is not None and t_n >= next_out - 1e-9:
                 writer.write(t_n, state, phi, speed, law, solver)
                 next_out += f.output_interval
