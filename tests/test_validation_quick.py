@@ -67,3 +67,16 @@ def test_wellposedness_map_quick(tmp_path):
     run_script("validation/wellposedness_map.py", "--quick", "--out", str(tmp_path))
     rows = (tmp_path / "results" / "wellposedness.csv").read_text().splitlines()
     assert len(rows) > 10, rows[:3]
+
+
+def test_fem_power_budget_quick_closes_the_balance():
+    """Both laws on paper-bulk: the budget closes to the solver tolerance and its shares are physical."""
+    start = time.time()
+    run_script("validation/fem_power_budget.py", "--quick")
+    doc = fresh_json(FIG / "fem_power_budget_quick.json", start)
+    assert {r["rheology"] for r in doc["rows"]} == {"local", "nonlocal"}
+    for r in doc["rows"]:
+        assert r["error"] is None, r["error"]
+        assert r["residual_max"] < 4e-3, r["residual_max"]
+        assert 0.0 <= r["dense_share_min"] <= r["dense_share_max"] <= 1.0
+        assert r["lift_share"] > 0 and r["shear_share"] > 0.5

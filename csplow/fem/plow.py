@@ -102,7 +102,8 @@ class Step:
     """What a plow step hands to ``run(..., on_step=...)``: the step number ``n``, the plate travel ``x``
     (in d; time in d/v), the problem it was solved on (the moved one with the moving top), the converged
     ALG2 state (``state["u"]``: the P2 velocity in the plate's frame, in v) and its info (``info["F_x"]``:
-    the plate force in ρ_s g d² per unit width), and the fitted band angle ``theta`` in degrees."""
+    the plate force in ρ_s g d² per unit width), the fitted band angle ``theta`` in degrees, the packing
+    ``phi`` per element the step was solved with, and the ``solver`` (for csplow.fem.power)."""
 
     n: int
     x: float
@@ -110,6 +111,8 @@ class Step:
     state: dict
     info: dict
     theta: float
+    phi: np.ndarray
+    solver: ALG2
 
 
 def run(scene, out_dir=None, progress=False, on_step=None):
@@ -220,7 +223,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
             TH.append(theta)
             ETA.append(t_n + x_half)
             if on_step is not None:
-                on_step(Step(n, t_n, prob, state, info, theta))
+                on_step(Step(n, t_n, prob, state, info, theta, phi, solver))
             if writer is not None and t_n >= next_out - 1e-9:
                 writer.write(t_n, state, phi, speed, law, solver)
                 next_out += f.output_interval
