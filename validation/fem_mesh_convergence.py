@@ -72,6 +72,7 @@ class Recorder:
 
 # ------------------------------------------------------------------------------------------ one run
 LAWS = ("local", "filtered", "nonlocal")
+OSCILLATING = 0.005  # sigma_F / <F> below which a record is steady and its Delta L is no period
 QUANTITIES = ("band_width", "F_mean", "sigma_F", "delta_L_d", "band_width_slope")  # with observed orders
 
 
@@ -189,6 +190,8 @@ def observed_order(h, q):
 def convergence(rows, key):
     """Orders, log-log slope and the Richardson extrapolation of quantity ``key`` over the complete levels."""
     ok = [r for r in rows if r.get("complete") and r.get(key) is not None]
+    if key == "delta_L_d":  # a period only where the force oscillates (else: crossings of a solver-level wander)
+        ok = [r for r in ok if r.get("sigma_F") is not None and r["sigma_F"] >= OSCILLATING * r["F_mean"]]
     ok.sort(key=lambda r: -r["h"])
     h = [r["h"] for r in ok]
     q = [r[key] for r in ok]
@@ -210,8 +213,8 @@ def _f(v, fmt):
 
 def markdown(rows, conv, meta):
     L = [f"FEM mesh convergence ({meta['mode']} mode, `{meta['command']}`), {meta['scene']} scene "
-         f"({meta['top']} top, v = {meta.get('plate_speed', float('nan')):.4g} m/s, Fr = v/√(gd) = "
-         f"{meta.get('froude', float('nan')):.3g}), drag {meta['distance_d']:g} d, Δt = {meta['dt_d']:.4g} d/v, filter length "
+         f"({meta['top']} top" + (f", v = {meta['plate_speed']:.4g} m/s, Fr = v/√(gd) = {meta['froude']:.3g}"
+                                  if "plate_speed" in meta else "") + f"), drag {meta['distance_d']:g} d, Δt = {meta['dt_d']:.4g} d/v, filter length "
          f"l = {meta['filter_length']:g} d, nonlocal A d_g = {meta['A_dg_d']:.4g} d; "
          "w, w_slope in d (normal to the band, at z = −d/2), F in ρgWd², over the second half of the drag."
          + (" **Partial: the study is still running or was stopped.**" if meta.get("partial") else ""), "",
@@ -227,7 +230,8 @@ def markdown(rows, conv, meta):
                  f"{_f(r.get('F_mean'), '.4f')} | {_f(r.get('sigma_F'), '.4f')} | {dls} | {r['travel_d']:.2f} | "
                  f"{r['steps']} | {r.get('iterations', '—')} | {r['wall_s']:.0f} | {out} |")
     L += ["", "Observed orders (Richardson, successive triples of complete levels, coarse → fine), log-log slope "
-          "α (q ∝ h^α) and the Richardson-extrapolated limit:", "",
+          "α (q ∝ h^α) and the Richardson-extrapolated limit (ΔL only over the levels whose force oscillates, "
+          f"σ_F ≥ {100 * OSCILLATING:g} % of ⟨F⟩):", "",
           "| φ0 | law | quantity | levels h/d | successive changes | orders | α | extrapolated |",
           "|---|---|---|---|---|---|---|---|"]
     for c in conv:
@@ -254,6 +258,8 @@ def figure(rows, meta, path):
     palette = {("local", True): "C3", ("local", False): "C0", ("filtered", True): "C1", ("filtered", False): "C2",
                ("nonlocal", True): "C4", ("nonlocal", False): "C9"}
     col = {c: palette[(c[1], c[0] > meta["phi_c"])] for c in cases}
+    if len(set(col.values())) < len(cases):  # several φ0 on one side of φc: one colour each
+        col = {c: f"C{k}" for k, c in enumerate(cases)}
     mk = {"local": "o", "filtered": "s", "nonlocal": "^"}
     dash = {"local": "-", "filtered": "--", "nonlocal": "-."}
     fig, ax = plt.subplots(2, 3, figsize=(14, 8.2))
@@ -293,10 +299,15 @@ def figure(rows, meta, path):
         a.legend(fontsize=7)
     dense = max(r["phi0"] for r in rows)
     cmap = plt.get_cmap("viridis")
-    shown = [law for law in ("local", "nonlocal", "filtered") if law in meta["laws"]][:2]
-    for j, law in enumerate(shown):
+    # the speed across the band, densest φ0: one panel per law; with one law, one panel per φ0
+    shown = [(dense, law) for law in ("local", "nonlocal", "filtered") if law in meta["laws"]][:2]
+    if len(shown) == 1:
+        shown = [(phi, shown[0][1]) for phi in sorted({r["phi0"] for r in rows}, reverse=True)][:2]
+    if len(shown) == 1:
+        ax[1, 1].set_visible(False)
+    for j, (phi_shown, law) in enumerate(shown):
         a = ax[1, j]
-        for r in sorted([r for r in rows if r["phi0"] == dense and r["law"] == law], key=lambda r: -r["h"]):
+        for r in sorted([r for r in rows if r["phi0"] == phi_shown and r["law"] == law], key=lambda r: -r["h"]):
             p = r.get("profile")
             if not p:
                 continue
@@ -307,9 +318,9 @@ def figure(rows, meta, path):
             cc = cmap(hs.index(r["h"]) / max(len(hs) - 1, 1))
             a.plot((xs - xb) * sn, s, color=cc, label=f"h = {r['h']:g} d" + ("" if r["complete"] else " (failed; last step)"))
         a.set_xlim(-0.4, 0.3)
-        a.set_xlabel("distance normal to the band / d (along z = −d/2, centred on s = U/2)")
+        a.set_xlabel("normal distance from the band / d (z = −d/2, last step)")
         a.set_ylabel("lab-frame speed / v")
-        a.set_title(f"({'de'[j]}) φ0 = {dense:.4g}, {law} law: speed across the band")
+        a.set_title(f"({'de'[j]}) φ0 = {phi_shown:.4g}, {law}: speed across the band", fontsize=10)
         a.legend(fontsize=7)
     a = ax[1, 2]
     for r in sorted([r for r in rows if r["phi0"] == dense], key=lambda r: (r["law"], -r["h"])):
