@@ -351,7 +351,7 @@ def main(argv=None):
                     help="scene value for every run, e.g. plate.speed=0.0015 (repeatable; use with --tag)")
     ap.add_argument("--tag", default="", help="suffix of the output names (for a variant made with --set)")
     ap.add_argument("--add", action="store_true",
-                    help="keep the runs of the other laws from the existing output (same scene, drag, dt, levels, phi0)")
+                    help="keep the existing output's runs of other laws or other phi0 (same scene, top, drag, dt, levels)")
     ap.add_argument("--distance", type=float, default=2.0, help="drag distance in plate depths")
     ap.add_argument("--time-step", type=float, default=0.1, help="fem.time_step in d/v")
     ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
@@ -405,7 +405,7 @@ def main(argv=None):
         old = json.loads((FIG / f"{stem}.json").read_text())
         write(stem, old["meta"], old["runs"], old["meta"]["phi0"])
         return
-    kept = []
+    kept, run_phis, run_laws = [], list(phis), list(laws)
     if a.add and (FIG / f"{stem}.json").exists():
         # checked before any run: the kept runs must be comparable with the new ones
         old = json.loads((FIG / f"{stem}.json").read_text())
@@ -413,18 +413,20 @@ def main(argv=None):
         # outputs from before --scene/--top were paper-bulk runs with its (fixed) top
         om.setdefault("top", "fixed")
         om.setdefault("scene", "paper-bulk")
-        keys = ("distance_d", "dt_d", "levels", "phi0", "top", "scene")
+        keys = ("distance_d", "dt_d", "levels", "top", "scene")
         if not all(om.get(k) == meta[k] for k in keys):
             ap.error(f"--add: {stem}.json was run with other settings ({ {k: om.get(k) for k in keys} }); "
                      f"this run: { {k: meta[k] for k in keys} }")
-        kept = [r for r in old["runs"] if r["law"] not in laws]
+        kept = [r for r in old["runs"] if r["law"] not in laws or r["phi0"] not in phis]
         old_laws = om.get("laws", sorted({r["law"] for r in kept}))
         meta["laws"] = [l_ for l_ in LAWS if l_ in set(old_laws) | set(laws)]
+        phis = list(om["phi0"]) + [p_ for p_ in phis if p_ not in om["phi0"]]
+        meta["phi0"] = phis
         meta["earlier_runs"] = {"commit": om.get("commit"), "started_utc": om.get("started_utc"), "wall_s": om.get("wall_s"),
-                                "laws": sorted({r["law"] for r in kept})}
+                                "laws": sorted({r["law"] for r in kept}), "phi0": sorted({r["phi0"] for r in kept})}
         meta["command"] += " --add"
     t_all = time.perf_counter()
-    cases = [(phi0, law, h) for phi0 in phis for law in laws for h in sorted(levels, reverse=True)]
+    cases = [(phi0, law, h) for phi0 in run_phis for law in run_laws for h in sorted(levels, reverse=True)]
 
     def finish(rows, partial):
         rows = kept + rows
