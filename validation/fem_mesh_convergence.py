@@ -48,6 +48,7 @@ import numpy as np
 from csplow import analysis, load_scene
 from csplow.errors import InputError, SimulationError
 from csplow.fem.band import Z_LINE, band_width, speed_profile
+from csplow.fem.power import power_balance
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -56,17 +57,20 @@ FIG = ROOT / "docs" / "figures"
 # ------------------------------------------------------------------------------------------ measuring
 class Recorder:
     """Per step of one run (csplow.fem.run's ``on_step``): the plate force (rho_s g d^2 per unit width, as the
-    solver reports it), theta and the band width; and the last speed profile."""
+    solver reports it), theta, the band width and the dense share of the shear work (csplow.fem.power: the
+    part done in material denser than ``phi_split``); and the last speed profile."""
 
-    def __init__(self):
+    def __init__(self, phi_split):
+        self.phi_split = phi_split  # the dense share of the shear work counts elements denser than this
         self.steps = []
         self.profile = None
 
     def __call__(self, step):
         xs, s = speed_profile(step.problem, step.state["u"])
         bw = band_width(xs, s, step.theta)
+        dense = power_balance(step.solver, step.state, step.phi, self.phi_split)["dense_share"]
         self.steps.append({"F": float(step.info["F_x"]), "theta": float(step.theta),
-                           "iterations": int(step.info["iterations"]), **bw})
+                           "iterations": int(step.info["iterations"]), "dense_share": dense, **bw})
         self.profile = (xs, s, float(step.theta))
 
 
@@ -98,7 +102,7 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
     sc = scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps, initial_outer, top, overrides)
     row = {"phi0": phi0, "h": h, "filter_length": filter_length if law == "filtered" else 0.0, "law": law}
     t0 = time.perf_counter()
-    rec = Recorder()
+    rec = Recorder(0.5 * (phi0 + sc.material.phi_c))
     try:
         r = run(sc, on_step=rec)
         row["error"] = None
@@ -136,6 +140,8 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
         row["band_width_std"] = float(np.nanstd(ws)) if np.isfinite(ws).any() else None
         row["band_width_slope"] = float(np.nanmean(wsl)) if np.isfinite(wsl).any() else None
         row["x_band"] = float(np.nanmean(np.array([s_["x_band"] for s_ in st])[half]))
+        ds = np.array([s_["dense_share"] for s_ in st])[half]
+        row["dense_share"] = [float(np.mean(ds)), float(np.min(ds)), float(np.max(ds))]
         Fh, xh = np.asarray(F)[half], np.asarray(x)[half]
         row["F_mean"] = float(Fh.mean())
         try:
@@ -216,18 +222,23 @@ def markdown(rows, conv, meta):
          f"({meta['top']} top" + (f", v = {meta['plate_speed']:.4g} m/s, Fr = v/√(gd) = {meta['froude']:.3g}"
                                   if "plate_speed" in meta else "") + f"), drag {meta['distance_d']:g} d, Δt = {meta['dt_d']:.4g} d/v, filter length "
          f"l = {meta['filter_length']:g} d, nonlocal A d_g = {meta['A_dg_d']:.4g} d; "
-         "w, w_slope in d (normal to the band, at z = −d/2), F in ρgWd², over the second half of the drag."
+         "w, w_slope in d (normal to the band, at z = −d/2), F in ρgWd², over the second half of the drag; dense "
+         "share: the part of the shear work in material denser than (φ0 + φc)/2 (csplow.fem.power), mean [min, max] "
+         "over the second half's steps."
          + (" **Partial: the study is still running or was stopped.**" if meta.get("partial") else ""), "",
-         "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F | ΔL/d | travel/d | steps | ALG2 its | wall [s] | outcome |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F | ΔL/d | dense share [min, max] | travel/d | steps "
+         "| ALG2 its | wall [s] | outcome |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         w = r.get("band_width")
         out = "ok" if r["complete"] else "failed: " + r["error"].split(";")[0][:110]
         dl = r.get("delta_L_d")
         dls = _f(dl, ".3f") if dl is not None else f"— ({r.get('n_crossings', 0)} crossing{'s' if r.get('n_crossings', 0) != 1 else ''})"
+        ds = r.get("dense_share")
+        dss = f"{ds[0]:.3f} [{ds[1]:.3f}, {ds[2]:.3f}]" if ds else "—"
         L.append(f"| {r['phi0']:.4g} | {r['law']} | {r['h']:g} | {r.get('elements', '—')} | {_f(w, '.4f')} | "
                  f"{_f(None if w is None else w / r['h'], '.2f')} | {_f(r.get('band_width_slope'), '.4f')} | "
-                 f"{_f(r.get('F_mean'), '.4f')} | {_f(r.get('sigma_F'), '.4f')} | {dls} | {r['travel_d']:.2f} | "
+                 f"{_f(r.get('F_mean'), '.4f')} | {_f(r.get('sigma_F'), '.4f')} | {dls} | {dss} | {r['travel_d']:.2f} | "
                  f"{r['steps']} | {r.get('iterations', '—')} | {r['wall_s']:.0f} | {out} |")
     L += ["", "Observed orders (Richardson, successive triples of complete levels, coarse → fine), log-log slope "
           "α (q ∝ h^α) and the Richardson-extrapolated limit (ΔL only over the levels whose force oscillates, "
