@@ -11,12 +11,12 @@ the plate moves at v and the bed far away rests, so with the consistent reaction
     D_wall  = ∫ t_w u_z ds          (the plate's wall friction on the slip along it)
 
 in units of ρ_s g d² v per unit width (the plate force's unit times v). The shear work is split by packing:
-``D_dense`` is the part in elements denser than ``phi_split`` (e.g. halfway between φc and φ0). With the
-critical-state law μ_eff = μ(I) + tan ψ and ∇·u = tan ψ γ̇ (Taylor's stress-dilatancy relation), the
-dilatant part of the shear work, ∫ tan ψ p γ̇, is handed back by W_p as work against the confining
-pressure, so D_shear + W_p is the critical-state dissipation ∫ μ(I) p γ̇ where the step's dilatancy is
-explicit (the march's implicit rate, ``fem.time_step``, makes ∇·u smaller than tan ψ γ̇ where
-K φ γ̇ Δt is not small: in a band a few elements wide).
+``D_dense`` is the part in elements denser than ``phi_split`` (e.g. halfway between φc and φ0).
+With μ_eff = μ(I) + tan ψ and ∇·u = tan ψ γ̇ (Taylor's stress-dilatancy relation) W_p would hand the
+dilatant part of the shear work, ∫ tan ψ p γ̇, back as work against the confining pressure. In the march
+it returns less: the implicit rate (``fem.time_step``) caps ∇·u where K φ γ̇ Δt is not small, i.e. in the
+band. Measured on paper-bulk (φ0 = 0.63, h = 0.14 d, Δt = 0.08 d/v, steps 1-4): D_shear is ∫ μ_eff p_y γ̇
+within 2 %, W_p is 40-46 % of −∫ tan ψ p_y γ̇. So D_shear + W_p is not the critical-state dissipation.
 """
 
 from __future__ import annotations
