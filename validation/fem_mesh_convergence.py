@@ -6,7 +6,7 @@ xi = A d_g / sqrt(|mu - mu_qs|), A = material.nonlocal_A). See docs/localisation
 
     nice python validation/fem_mesh_convergence.py [--quick] [--scene paper-bulk] [--laws local filtered nonlocal]
            [--levels 0.14 0.1 0.07 0.05] [--phi0 0.62 0.58] [--filter-length 0.2] [--distance 2.0]
-           [--time-step 0.1] [--top fixed]
+           [--time-step 0.1] [--top fixed] [--set KEY=VALUE --tag NAME] [--add] [--jobs 2] [--replot]
 
 Writes docs/figures/fem_mesh_convergence[_<scene>].{json,md,png} (no suffix for paper-bulk; --quick:
 ..._quick.*). --top overrides the scene's fem.top (the study uses the fixed top: the band-width question
@@ -24,6 +24,9 @@ Definitions (lengths in plate depths d, forces in rho g W d^2 = scene.force_scal
   half of the drag and averaged.
 * mean force, sigma_F, Delta L: over the second half of the drag (plate travel >= X/2); sigma_F and
   Delta L by csplow.analysis (cubic drift removed, positive-slope crossings), on that half-record.
+* dense share: the part of the shear work of a step done in elements denser than (phi0 + phi_c)/2
+  (csplow.fem.power.power_balance): 1 when a band is cut through dense bed, 0 when it slides in its own
+  dilated material; mean, min and max over the second half's steps.
 * observed order between levels k, k+1, k+2 (sizes h_k > h_k+1 > h_k+2): the p that solves
   (h_k^p - h_k+1^p) / (h_k+1^p - h_k+2^p) = (q_k - q_k+1) / (q_k+1 - q_k+2)
   (Richardson; for a constant ratio r it is log(|q_k - q_k+1| / |q_k+1 - q_k+2|) / log r); undefined

@@ -22,8 +22,12 @@ into the shear work, the pressure's work on the dilatancy, the lift of the bed's
 friction (units ρ_s g d² v per unit width; the residual is the step's convergence error), and reports
 the dense share: the part of D_shear done in elements with φ > (φ0 + φc)/2. Window: plate travel x ≥ 2 d.
 
-Result (2026-12-16; docs/localisation.md "Where the plate's work goes"): see the table written by the
-script.
+Result (2026-12-16; docs/localisation.md "Where the plate's work goes"): the budget is the same in every
+case (shear work ~78 %, lift ~16-18 %, wall friction 4-9 %, the pressure takes 1.5-2.3 % back; closure
+10⁻⁵-7·10⁻³). The local law's dense share swings between 0.003 and 0.67 (paper-bulk) with the force
+following it (r = +0.35, +0.81 on the 16-grain plate): the band alternates between sliding in its own
+dilated material and cutting dense bed, as the wedge's cycle does. The resolved nonlocal band holds it
+at 0.101-0.106: it erodes the dense bed continuously, and the force is steady.
 
 Run alone:  python validation/fem_power_budget.py [--quick] [--jobs 2]     (--replot: from the json)
             (--quick: paper-bulk only, h = 0.14 d, 1 d of drag, < 90 s)
