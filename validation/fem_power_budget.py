@@ -31,7 +31,10 @@ at 0.101-0.106: it erodes the dense bed continuously, and the force is steady.
 
 Run alone:  python validation/fem_power_budget.py [--quick] [--jobs 2]     (--replot: from the json)
             (--quick: paper-bulk only, h = 0.14 d, 1 d of drag, < 90 s)
-Writes:     docs/figures/fem_power_budget{,_quick}.{json,md,png}
+            python validation/fem_power_budget.py --K-scan 2.19 4.38 8.76 --jobs 2
+            (the 16-grain plate, nonlocal, at other dilatancy constants K: does the dense share follow
+            the half-dilation strain ln 2/(K φ0)?)
+Writes:     docs/figures/fem_power_budget{,_quick}.{json,md,png}; --K-scan: fem_power_budget_K.{json,md}
 """
 
 from __future__ import annotations
@@ -193,16 +196,65 @@ def plot(doc, path):
     plt.close(fig)
 
 
+def k_scan(values, mode, jobs):
+    """The 16-grain plate with the nonlocal law at several dilatancy constants K (material.dilatancy_K): the
+    dense share against the estimate ln 2 / (K φ0) / γ_cross of docs/localisation.md (the strain to lose half
+    the excess density, over the strain of crossing the band)."""
+    cases = [(f"16-grain plate, K = {k:g}", "nonlocal", {**SMALL_PLATE, "material.dilatancy_K": k}) for k in values]
+    rows = run_all({**mode, "cases": cases}, jobs)
+    for r, k in zip(rows, values):
+        r["dilatancy_K"] = k
+        r["half_dilation_strain"] = math.log(2.0) / (k * PHI0)
+    return rows
+
+
+def k_table(doc):
+    m = doc["meta"]
+    L = [f"Dense share against the dilatancy constant K (`{m['command']}`; {m['date']}, git {m['commit']}): the "
+         f"paper's law on the 16-grain plate, nonlocal, φ0 = {PHI0}, h = {m['mesh_h']:g} d, {m['distance_d']:g} d, "
+         f"window x ≥ {m['window_d']:g} d. γ½ = ln 2/(K φ0): the shear strain in which tan ψ = K(φ − φc) halves "
+         "the excess density.", "",
+         "| K | γ½ | dense share mean [min, max] | dense share / γ½ | F_x v [ρ_s g d² v], rel. std | elements, wall s |",
+         "|---|---|---|---|---|---|"]
+    for r in doc["rows"]:
+        if "plate_mean" not in r:
+            L.append(f"| {r['dilatancy_K']:g} | {r['half_dilation_strain']:.3f} | failed: {r['error']} | | | |")
+            continue
+        L.append(f"| {r['dilatancy_K']:g} | {r['half_dilation_strain']:.3f} | {r['dense_share_mean']:.3f} "
+                 f"[{r['dense_share_min']:.3f}, {r['dense_share_max']:.3f}] | "
+                 f"{r['dense_share_mean'] / r['half_dilation_strain']:.2f} | {r['plate_mean']:.4f}, "
+                 f"{100 * r['plate_rel_std']:.2f} % | {r.get('elements', '—')}, {r['wall_s']:.0f} |")
+    return "\n".join(L) + "\n"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="paper-bulk only, h = 0.14 d, 1 d of drag (CI)")
     ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
     ap.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
+    ap.add_argument("--K-scan", dest="k_scan", type=float, nargs="+", metavar="K",
+                    help="instead: the 16-grain plate, nonlocal, at these dilatancy constants (fem_power_budget_K.*)")
     a = ap.parse_args(argv)
     if a.jobs < 1:
         ap.error(f"--jobs must be >= 1, got {a.jobs}")
+    if a.k_scan is not None and (a.quick or a.replot or min(a.k_scan) <= 0):
+        ap.error("--K-scan takes positive K values and goes with neither --quick nor --replot")
     mode = QUICK if a.quick else FULL
     stem = "fem_power_budget" + ("_quick" if a.quick else "")
+    if a.k_scan is not None:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                                text=True).stdout.strip() or "?"
+        rows = k_scan(a.k_scan, mode, a.jobs)
+        doc = {"meta": {"mode": "K-scan", "command": "python validation/fem_power_budget.py --K-scan "
+                        + " ".join(f"{k:g}" for k in a.k_scan), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                        "commit": commit, "mesh_h": mode["mesh_h"], "distance_d": mode["distance_d"],
+                        "window_d": mode["window_d"]}, "rows": rows}
+        FIG.mkdir(parents=True, exist_ok=True)
+        (FIG / "fem_power_budget_K.json").write_text(json.dumps(doc, indent=1))
+        md = k_table(doc)
+        (FIG / "fem_power_budget_K.md").write_text(md)
+        print(md)
+        return
     if a.replot:
         if not (FIG / f"{stem}.json").exists():
             ap.error(f"--replot: no {stem}.json in {FIG}; run the script first")
