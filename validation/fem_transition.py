@@ -51,12 +51,16 @@ How to run (one run at a time; ~40–160 s each on the default mesh, ~15–25 mi
     python validation/fem_transition.py --quick         # CI smoke test, ~60-90 s on one core: *_quick.*
     python validation/fem_transition.py --replot        # table and figure again from the stored json
     python validation/fem_transition.py --rheology nonlocal   # the same study with another flow rule
+    python validation/fem_transition.py --rheology nonlocal --set plate.depth=0.004096 \
+        --set plate.speed=0.009 --tag small-plate                 # ... on the 16-grain plate (ξ resolved)
 
 ``--quick``: h = 0.14 d, Δt = 0.125 d/v, 2 d of drag, φ0 ∈ {0.58, 0.62} at 4 cm/s and 0.62 at 8 cm/s.
 ``--rheology NAME`` is passed to the scene as ``fem.rheology`` only where the installed csplow has that
 setting (csplow.fem.settings.SETTINGS); otherwise it is ignored with a message and the local law runs.
 A rheology other than the setting's default adds ``_NAME`` to the output names, so the local-law
-results are never overwritten.
+results are never overwritten. ``--set KEY=VALUE`` (repeatable) changes the scene of every run and needs
+``--tag NAME``, which ends the output names; the φ0 sweep then runs at the changed scene's speed and the
+speed sweep at ½, 1½ and 2 times it (as 2, 6, 8 cm/s are for 4 cm/s) unless ``--speeds`` names them.
 """
 
 from __future__ import annotations
@@ -79,11 +83,12 @@ ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
 SCENE = "paper-bulk"
 
-FULL = {"phi0": [0.58, 0.59, 0.60, 0.603, 0.61, 0.62, 0.63], "speeds": [0.02, 0.04, 0.06, 0.08],
+FULL = {"phi0": [0.58, 0.59, 0.60, 0.603, 0.61, 0.62, 0.63], "speed_factors": [0.5, 1.0, 1.5, 2.0],
         "phi0_speed": 0.62, "distance_d": 8.0, "window_d": 2.0, "settings": {}, "smooth_control": True}
-QUICK = {"phi0": [0.58, 0.62], "speeds": [0.04, 0.08], "phi0_speed": 0.62, "distance_d": 2.0, "window_d": 1.0,
+QUICK = {"phi0": [0.58, 0.62], "speed_factors": [1.0, 2.0], "phi0_speed": 0.62, "distance_d": 2.0, "window_d": 1.0,
          "settings": {"fem.mesh_h": 0.14, "fem.time_step": 0.125}, "smooth_control": False}
-V_REF = 0.04            # m/s: the paper's speed and the scene's; the φ0 sweep runs at it
+# the φ0 sweep runs at the scene's speed (paper-bulk: 4 cm/s, the paper's); the speed sweep at the
+# speed_factors times it (2-8 cm/s) unless --speeds names them
 RENEWAL_JUMP_D = 0.2    # a band renewal moves the front ahead of the plate by at least this (d) ...
 RENEWAL_RATE = 1.0      # ... in steps where it outruns the plate (lab-frame speed > 2 v; a collapse: < 0)
 PROBES = 1201           # probe points of the velocity along z = -d/2 for the resolved front η̃
@@ -206,8 +211,13 @@ def wedge_reference(scene):
 
 
 # ------------------------------------------------------------------------------------- one run
+def base_scene(overrides):
+    """The study's scene: paper-bulk with the --set values."""
+    return load_scene(SCENE).with_values(overrides or {})
+
+
 def scene_for(phi0, speed, mode, rheology_change, wall_friction=None):
-    sc = load_scene(SCENE)
+    sc = base_scene(mode.get("overrides"))
     d = sc.plate.depth
     ch = {"model": "fem", "material.phi0": phi0, "plate.speed": speed, "drag.distance": mode["distance_d"] * d,
           **mode["settings"], **rheology_change}
@@ -287,12 +297,12 @@ def table(rows):
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         plate = "smooth" if r["wall_friction"] == 0 else f"tan δ = {r['wall_friction']:g}"
-        lead = f"| {r['phi0']:.3f} | {r['phi0_minus_phi_c']:+.3f} | {100 * r['speed_m_s']:.0f} | {plate} |"
+        lead = f"| {r['phi0']:.3f} | {r['phi0_minus_phi_c']:+.3f} | {100 * r['speed_m_s']:.3g} | {plate} |"
         if "error" in r:
             lines.append(lead + f" failed after {r['steps_done']} steps: {r['error'][:120]} |" + " |" * 10)
             continue
         lines.append(
-            lead + f" {r['mean_force_N']:.3f} | {r['mean_force_over_rho_g_W_d2']:.3f} | {r['sigma_F_N']:.3f} | "
+            lead + f" {r['mean_force_N']:.4g} | {r['mean_force_over_rho_g_W_d2']:.3f} | {r['sigma_F_N']:.3g} | "
             f"{r['sigma_F_over_rho_g_W_d2']:.4f} | {_f(r['delta_L_over_d'], '.2f')} ({r['n_positive_crossings']}; "
             f"{_f(r['period_cv'], '.2f')}) | {r['renewals']}, {_f(r['renewal_spacing_d'], '.2f')}, "
             f"{_f(r['renewal_jump_d'], '.2f')}; {r['collapses']} | {r['theta_mean_deg']:.1f} "
@@ -314,11 +324,11 @@ def wedge_table(rows):
         wg = r["wedge"]
         plate = "smooth" if r["wall_friction"] == 0 else f"tan δ = {r['wall_friction']:g}"
         lines.append(
-            f"| {r['phi0']:.3f} | {100 * r['speed_m_s']:.0f} | {plate} | {_f(r['delta_L_over_d'], '.2f')} / "
-            f"{_f(wg['delta_L_over_d'], '.2f')} | {r['F_D_min_N']:.2f}–{r['F_D_max_N']:.2f} / "
-            f"{wg['F_min_N']:.2f}–{wg['F_max_N']:.2f} | {r['sigma_F_N']:.3f} / {wg['sigma_F_N']:.3f} | "
+            f"| {r['phi0']:.3f} | {100 * r['speed_m_s']:.3g} | {plate} | {_f(r['delta_L_over_d'], '.2f')} / "
+            f"{_f(wg['delta_L_over_d'], '.2f')} | {r['F_D_min_N']:.4g}–{r['F_D_max_N']:.4g} / "
+            f"{wg['F_min_N']:.4g}–{wg['F_max_N']:.4g} | {r['sigma_F_N']:.3g} / {wg['sigma_F_N']:.3g} | "
             f"{r['theta_range_deg'][0]:.1f}–{r['theta_range_deg'][1]:.1f} / {wg['theta_min_deg']:.1f}–"
-            f"{wg['theta_max_deg']:.1f} | {r['mean_force_N']:.2f} / {wg['F_mean_N']:.2f} |")
+            f"{wg['theta_max_deg']:.1f} | {r['mean_force_N']:.4g} / {wg['F_mean_N']:.4g} |")
     return lines
 
 
@@ -344,11 +354,13 @@ def plot(doc, path):
 
     rows = [r for r in doc["rows"] if "error" not in r]
     phi_c = doc["meta"]["phi_c"]
-    sweep = sorted((r for r in rows if r["speed_m_s"] == V_REF and r["wall_friction"] > 0), key=lambda r: r["phi0"])
+    v_ref = doc["meta"].get("v_ref", 0.04)  # outputs from before --set ran at paper-bulk's 4 cm/s
+    overrides = doc["meta"].get("overrides", {})
+    sweep = sorted((r for r in rows if r["speed_m_s"] == v_ref and r["wall_friction"] > 0), key=lambda r: r["phi0"])
     smooth = [r for r in rows if r["wall_friction"] == 0]
     speeds = sorted((r for r in rows if r["phi0"] == doc["meta"]["phi0_speed"] and r["wall_friction"] > 0),
                     key=lambda r: r["speed_m_s"])
-    base = load_scene(SCENE)
+    base = base_scene(overrides)
     grid = np.linspace(min([0.578] + [r["phi0"] for r in rows]), max([0.632] + [r["phi0"] for r in rows]), 121)
     wedge_grid = [wedge_reference(base.with_values({"material.phi0": p})) for p in grid]
     dphi = grid - phi_c
@@ -357,7 +369,7 @@ def plot(doc, path):
     a = ax[0, 0]
     a.plot(dphi, [w["sigma_F_N"] for w in wedge_grid], "k-", lw=1, label="wedge cycle (closed form)")
     a.plot([r["phi0_minus_phi_c"] for r in sweep], [r["sigma_F_N"] for r in sweep], "o-", color="C0",
-           label="FEM, tan δ = 0.3, 4 cm/s")
+           label=f"FEM, tan δ = {base.plate.wall_friction:g}, {100 * v_ref:.3g} cm/s")
     if smooth:
         a.plot([r["phi0_minus_phi_c"] for r in smooth], [r["sigma_F_N"] for r in smooth], "s", color="C3",
                label="FEM, smooth plate")
@@ -417,7 +429,7 @@ def plot(doc, path):
         if r is None:
             a.set_visible(False)
             continue
-        points = trajectory(a, r, tag, smooth[0] if (smooth and r is dense) else None)
+        points = trajectory(a, r, tag, smooth[0] if (smooth and r is dense) else None, overrides)
         fig.colorbar(points, ax=a, pad=0.01, fraction=0.04, label="plate travel x / d")
 
     a = ax[1, 2]
@@ -458,7 +470,8 @@ def plot(doc, path):
     a.set_title(r"(i) mean drag force")
     a.legend(fontsize=8)
     fig.suptitle(f"FEM plow across $\\phi_c$ ({doc['meta']['mode']}, law: {doc['meta']['rheology']}; "
-                 f"paper-bulk, h = {doc['meta']['mesh_h']:g} d, window x ≥ {doc['meta']['window_d']:g} d)")
+                 f"paper-bulk" + "".join(f", {k} = {v}" for k, v in overrides.items())
+                 + f", h = {doc['meta']['mesh_h']:g} d, window x ≥ {doc['meta']['window_d']:g} d)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -507,9 +520,9 @@ def records(a_force, a_front, sweep, smooth, phi_c):
     a_front.legend(fontsize=7, loc="lower right", ncol=2)
 
 
-def trajectory(a, r, tag, smooth=None):
+def trajectory(a, r, tag, smooth=None, overrides=None):
     """(θ, F_D) of one run over the wedge curves F(θ; μ(φ0)) and F(θ; μ(φc)) and the wedge's own cycle."""
-    sc = load_scene(SCENE).with_values({"material.phi0": r["phi0"]})
+    sc = base_scene(overrides).with_values({"material.phi0": r["phi0"]})
     half = 0.5 * sc.force_scale
     wg = r["wedge"]
     th = np.radians(np.linspace(10, 60, 400))
@@ -549,10 +562,11 @@ def trajectory(a, r, tag, smooth=None):
 # ------------------------------------------------------------------------------------- main
 def plan(mode):
     """(φ0, speed, wall friction or None) of every run: the φ0 sweep, the speed sweep, the smooth control."""
-    runs = [(p, V_REF, None) for p in mode["phi0"]]
-    runs += [(mode["phi0_speed"], v, None) for v in mode["speeds"] if v != V_REF]
+    v_ref = mode["v_ref"]
+    runs = [(p, v_ref, None) for p in mode["phi0"]]
+    runs += [(mode["phi0_speed"], v, None) for v in mode["speeds"] if v != v_ref]
     if mode["smooth_control"]:
-        runs.append((mode["phi0_speed"], V_REF, 0.0))
+        runs.append((mode["phi0_speed"], v_ref, 0.0))
     return runs
 
 
@@ -582,16 +596,35 @@ def main(argv=None):
     ap.add_argument("--phi0", type=float, nargs="+", default=None, help="packing fractions of the sweep")
     ap.add_argument("--speeds", type=float, nargs="+", default=None, help="plate speeds (m/s) of the speed sweep")
     ap.add_argument("--replot", action="store_true", help="rewrite the table and figure from the stored json")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="scene value for every run, e.g. plate.depth=0.004096 (repeatable; use with --tag)")
+    ap.add_argument("--tag", default="", help="suffix of the output names (for a variant made with --set)")
     a = ap.parse_args(argv)
     import csplow
 
     mode = dict(QUICK if a.quick else FULL)
+    overrides = {}
+    for kv in a.overrides:
+        k_, sep, v_ = kv.partition("=")
+        if not sep:
+            ap.error(f"--set needs KEY=VALUE, got {kv!r}")
+        try:
+            overrides[k_.strip()] = float(v_)
+        except ValueError:
+            overrides[k_.strip()] = v_.strip()
+    if overrides and not a.tag:
+        ap.error("--set changes the scene: name the variant with --tag, so the default results are kept")
+    mode["overrides"] = overrides
+    try:
+        mode["v_ref"] = base_scene(overrides).plate.speed
+    except InputError as exc:
+        ap.error(str(exc))
     if a.phi0:
         mode["phi0"] = a.phi0
-    if a.speeds:
-        mode["speeds"] = a.speeds
+    mode["speeds"] = a.speeds or [round(f * mode["v_ref"], 6) for f in mode["speed_factors"]]
     change, suffix = rheology_change(a.rheology)
-    stem = "fem_transition" + ("_quick" if a.quick else "") + suffix  # --quick never overwrites the full results
+    # --quick never overwrites the full results, nor a variant the default ones
+    stem = "fem_transition" + ("_quick" if a.quick else "") + suffix + (f"_{a.tag}" if a.tag else "")
     if a.replot:
         doc = json.loads((FIG / f"{stem}.json").read_text())
         for row in doc["rows"]:
@@ -600,18 +633,21 @@ def main(argv=None):
         write(doc, stem)
         return 0
     try:
-        base = scene_for(mode["phi0"][0], V_REF, mode, change)
+        base = scene_for(mode["phi0"][0], mode["v_ref"], mode, change)
     except InputError as exc:  # e.g. a --rheology the installed FEM does not know: one line, exit code 2
         print(f"error: {exc}", file=sys.stderr)
         return 2
     cmd = "python validation/fem_transition.py" + (" --quick" if a.quick else "") + \
-        (f" --rheology {a.rheology}" if change else "")
+        (f" --rheology {a.rheology}" if change else "") + "".join(f" --set {kv}" for kv in a.overrides) + \
+        (f" --tag {a.tag}" if a.tag else "") + (f" --phi0 {' '.join(f'{p:g}' for p in a.phi0)}" if a.phi0 else "") + \
+        (f" --speeds {' '.join(f'{v:g}' for v in a.speeds)}" if a.speeds else "")
     meta = {"mode": "quick" if a.quick else "full", "command": cmd,
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "version": csplow.__version__,
             "code": code_version(), "rheology": getattr(base.fem, "rheology", "local"),
             "phi_c": base.material.phi_c, "mesh_h": base.fem.mesh_h, "time_step_d": base.fem.time_step,
             "distance_d": mode["distance_d"], "window_d": mode["window_d"], "phi0_speed": mode["phi0_speed"],
-            "stationary_tolerance_v": 0.05, "band_threshold_v": base.fem.band_threshold}
+            "stationary_tolerance_v": 0.05, "band_threshold_v": base.fem.band_threshold,
+            "overrides": overrides, "v_ref": mode["v_ref"], "plate_depth_m": base.plate.depth}
     rows = []
     t_all = time.perf_counter()
     for phi0, v, mu_w in plan(mode):
