@@ -494,6 +494,8 @@ def records(a_force, a_front, sweep, smooth, phi_c):
     pick = [r for r in sweep if r["phi0"] in (min(p["phi0"] for p in sweep), 0.603, 0.61, 0.62, 0.63)]
     pick += smooth[:1]
     palette = iter(["C0", "C1", "C2", "C4", "C9", "C5"])
+    # the records' offset: 0.4 ρgWd² (1.5 N on paper-bulk), so that a smaller plate's mN records show
+    offset = 0.4 * (pick[0]["force_scale_N"] if pick else 3.8)
     for k, r in enumerate(pick):
         rec = r["record"]
         x = np.asarray(rec["x_d"])
@@ -501,13 +503,13 @@ def records(a_force, a_front, sweep, smooth, phi_c):
         FD = analysis.drag_force(x[w], np.asarray(rec["F_N"])[w])
         lab = rf"$\phi_0$ = {r['phi0']}" + (", smooth" if r["wall_friction"] == 0 else "")
         col = "C3" if r["wall_friction"] == 0 else next(palette)
-        a_force.plot(x[w], FD - FD.mean() + 1.5 * k, color=col, lw=1, label=lab)
+        a_force.plot(x[w], FD - FD.mean() + offset * k, color=col, lw=1, label=lab)
         eta = np.array([np.nan if e is None else e for e in rec["eta_resolved_d"]])
         a_front.plot(x[w], eta[w] - x[w] + 1.0 * k, color=col, lw=1, label=lab)
     a_force.set_xlabel("plate travel x / d")
-    a_force.set_ylabel(r"$F_D - \langle F_D\rangle$ [N], offset by 1.5 N")
+    a_force.set_ylabel(rf"$F_D - \langle F_D\rangle$ [N], offset by {offset:.3g} N")
     a_force.set_title(r"(g) force records")
-    a_force.set_ylim(top=a_force.get_ylim()[1] + 1.5)
+    a_force.set_ylim(top=a_force.get_ylim()[1] + offset)
     a_force.legend(fontsize=7, loc="upper left", ncol=3)
     x0, x1 = a_front.get_xlim()
     y0 = a_front.get_ylim()[1] + 1.2
