@@ -53,6 +53,8 @@ from csplow.errors import InputError, SimulationError
 from csplow.fem.band import Z_LINE, band_width, speed_profile
 from csplow.fem.power import power_balance
 
+import parallel  # validation/parallel.py, beside this script
+
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
 
@@ -465,20 +467,10 @@ def run_cases(cases, a, max_steps, initial_outer, overrides):
     yields each row as it completes, finest meshes started first."""
     args = [(a.scene, phi0, h, law, a.filter_length, a.distance, a.time_step, max_steps, initial_outer, a.top,
              overrides) for phi0, law, h in cases]
-    if a.jobs <= 1:
-        for arg in args:
-            yield one(*arg)
-        return
-    import multiprocessing as mp
-    import os
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
-        os.environ[var] = "1"  # read by the spawned workers' BLAS and PARDISO when they load
-    with ProcessPoolExecutor(a.jobs, mp_context=mp.get_context("spawn")) as pool:
-        futs = [pool.submit(one, *arg) for arg in sorted(args, key=lambda arg: arg[2])]
-        for fut in as_completed(futs):
-            yield fut.result()
+    if a.jobs > 1:
+        args.sort(key=lambda arg: arg[2])  # finest meshes first: the longest runs start at once
+    for _, row in parallel.completed(one, args, a.jobs):
+        yield row
 
 
 def write(stem, meta, rows, phis, with_figure=True):

@@ -51,6 +51,8 @@ import numpy as np
 from csplow import load_scene
 from csplow.errors import InputError, SimulationError
 
+import parallel  # validation/parallel.py, beside this script
+
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
 PHI0 = 0.63
@@ -109,16 +111,10 @@ def summary(steps, window_d):
 
 def run_all(mode, jobs):
     args = [(label, law, change, mode) for label, law, change in mode["cases"]]
-    if jobs <= 1:
-        return [one(*a) for a in args]
-    import multiprocessing as mp
-    import os
-    from concurrent.futures import ProcessPoolExecutor
-
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ[var] = "1"  # one thread per worker process
-    with ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn")) as pool:
-        return list(pool.map(one, *zip(*args)))
+    rows = [None] * len(args)
+    for k, row in parallel.completed(one, args, jobs):
+        rows[k] = row
+    return rows
 
 
 def _f(v, fmt):

@@ -50,6 +50,7 @@ How to run (one run at a time; ~40–160 s each on the default mesh, ~15–25 mi
     nice python validation/fem_transition.py            # full: docs/figures/fem_transition.{md,json,png}
     python validation/fem_transition.py --quick         # CI smoke test, ~60-90 s on one core: *_quick.*
     python validation/fem_transition.py --replot        # table and figure again from the stored json
+    python validation/fem_transition.py --jobs 2        # two runs at once (one thread each)
     python validation/fem_transition.py --rheology nonlocal   # the same study with another flow rule
     python validation/fem_transition.py --rheology nonlocal --set plate.depth=0.004096 \
         --set plate.speed=0.009 --tag small-plate                 # ... on the 16-grain plate (ξ resolved)
@@ -78,6 +79,8 @@ import numpy as np
 from csplow import analysis, load_scene
 from csplow.errors import InputError, SimulationError
 from csplow.wedge import model as wedge
+
+import parallel  # validation/parallel.py, beside this script
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -601,7 +604,10 @@ def main(argv=None):
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="scene value for every run, e.g. plate.depth=0.004096 (repeatable; use with --tag)")
     ap.add_argument("--tag", default="", help="suffix of the output names (for a variant made with --set)")
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
     a = ap.parse_args(argv)
+    if a.jobs < 1:
+        ap.error(f"--jobs must be >= 1, got {a.jobs}")
     import csplow
 
     mode = dict(QUICK if a.quick else FULL)
@@ -650,11 +656,11 @@ def main(argv=None):
             "distance_d": mode["distance_d"], "window_d": mode["window_d"], "phi0_speed": mode["phi0_speed"],
             "stationary_tolerance_v": 0.05, "band_threshold_v": base.fem.band_threshold,
             "overrides": overrides, "v_ref": mode["v_ref"], "plate_depth_m": base.plate.depth}
-    rows = []
+    runs = plan(mode)
+    rows = [None] * len(runs)
     t_all = time.perf_counter()
-    for phi0, v, mu_w in plan(mode):
-        row = one(phi0, v, mode, change, mu_w)
-        rows.append(row)
+    for k, row in parallel.completed(one, [(phi0, v, mode, change, mu_w) for phi0, v, mu_w in runs], a.jobs):
+        rows[k] = row
         brief = {k: row.get(k) for k in ("phi0", "speed_m_s", "wall_friction", "mean_force_N", "sigma_F_N",
                                          "delta_L_over_d", "stationary_fraction", "stationary_fraction_resolved",
                                          "renewals", "front_speed_median_v", "wall_s", "error")}
