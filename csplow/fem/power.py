@@ -39,13 +39,13 @@ def power_balance(solver, state, phi_el, phi_split=None):
     w_shear = (sig * s_u).sum(0) * D.w  # (nel, nq)
     shear = float(w_shear.sum())
     pressure = float(-(D.w * D.pressure(p) * D.divergence(u)).sum())
-    lift = float(-pb.body_force(phi_el) @ u)
+    f_body = pb.body_force(phi_el)
+    lift = float(-f_body @ u)
     wall = 0.0
     if pb.wall_friction > 0:
         uz = (pb.plate_uz_op @ u).reshape(state["lam_b"].shape)
         t_w = state["lam_b"] + solver.rb * (uz - state["s_b"])
         wall = float((pb.plate_w * t_w * uz).sum())
-    f_body = pb.body_force(phi_el)
     plate = float(solver.force(u, p, q, lam, f_body, toe=True)[0])
     out = {"plate": plate, "shear": shear, "pressure": pressure, "lift": lift, "wall": wall,
            "residual": plate - (shear + pressure + lift + wall)}
