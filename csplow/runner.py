@@ -49,10 +49,17 @@ def run(scene: Scene, model: str | None = None, out_dir: str | Path | None = Non
         progress = sys.stderr.isatty()
     module = model_module(scene.model)
     out = Path(out_dir) if out_dir is not None else None
+    made = out is not None and not out.exists()
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     cpu0, wall0 = time.process_time(), time.perf_counter()
-    result = module.run(scene, out_dir=out, progress=progress)
+    try:
+        result = module.run(scene, out_dir=out, progress=progress)
+    except InputError:
+        # a model refuses a scene before writing anything: leave no empty folder behind either
+        if made and not any(out.iterdir()):
+            out.rmdir()
+        raise
     result.cost.setdefault("cpu_seconds", time.process_time() - cpu0)
     result.cost.setdefault("wall_seconds", time.perf_counter() - wall0)
     result.summary = analysis.summarize(result)

@@ -49,6 +49,8 @@ def test_set_overrides_reach_the_run(tmp_path):
         (["run", "paper-bulk", "--set", "plate.sped=1"], "did you mean 'plate.speed'"),
         (["run", "paper-bulk", "--set", "plate.depth=0.5"], "deeper than bed.depth"),
         (["run", "paper-bulk", "--model", "lbm"], "invalid choice"),
+        # refused by the model itself, after the runner has made --out: the folder is removed again
+        (["run", "paper-bulk", "--model", "fem", "--set", "fem.creep_dilates=false"], "needs fem.rheology"),
         (["analyze", "missing.csv", "--depth", "0.08"], "cannot be read"),
         (["analyze", "f.csv"], "--depth"),
         (["frobnicate"], "invalid choice"),

@@ -97,6 +97,26 @@ def project(Lam_norm, r, p, phi, law, delta=0.0, s0=None):
     return s
 
 
+def dilatancy_rate(law, phi_q, gd, py, dt=0.0, fluidity=None, g_q=None, creep_dilates=True):
+    """div u = tan psi(phi, I) gamma_dot_v, linearly implicit in phi when ``dt`` > 0 (see ALG2.solve).
+
+    gamma_dot_v is the shear rate that dilates: the flow's gamma_dot, or with ``creep_dilates=False`` under
+    the nonlocal law (``fluidity`` and its quadrature-point ``g_q``) the local law's rate at the current
+    stress ratio mu = gamma_dot / (g + g_min), min(gamma_dot, mu g_loc(mu, p, phi)): zero where mu is
+    below the yield threshold mu_qs(phi), gamma_dot where the fluidity is the local one.
+    """
+    # I diverges where p -> 0 (free surface); the dilatancy uses I capped at I_CAP
+    I = np.minimum(law.inertial(gd, np.maximum(py, 1e-12)), I_CAP)
+    gd_v = gd
+    if not creep_dilates and fluidity is not None and g_q is not None:
+        mu = gd / (g_q + fluidity.g_min)
+        gd_v = np.minimum(gd, mu * fluidity.local(mu, np.maximum(py, 0.0), phi_q))
+    g = law.tan_psi(phi_q, I) * gd_v
+    if dt > 0:
+        g = g / (1.0 + law.K * phi_q * gd * dt)
+    return g
+
+
 class Anderson:
     """Anderson acceleration (type II, depth m) of a fixed-point map x -> G(x), with a restart
     when the fixed-point residual grows (safeguard)."""
@@ -130,7 +150,7 @@ class ALG2:
 
     def __init__(self, problem, law, r0=1.0, r_floor_depth=0.05, p_floor=0.0, tol=1e-4, max_iter=3000,
                  phi_ref=None, relax=0.1, pmode="smooth", delta=0.0, anderson=0, rb_factor=1.0, fluidity=None,
-                 fluidity_every=10):
+                 fluidity_every=10, creep_dilates=True):
         self.pb, self.law = problem, law
         D = problem.disc
         phi_ref = phi_ref if phi_ref is not None else law.phi_c
@@ -149,6 +169,7 @@ class ALG2:
         # nonlocal flow rule (csplow.fem.fluidity): the projection uses the viscosity p/(g + g_min) of
         # the fluidity g, updated from the current shear rate every ``fluidity_every`` iterations
         self.fluidity, self.fluidity_every = fluidity, int(fluidity_every)
+        self.creep_dilates = bool(creep_dilates)
         self.freeze_wall = False  # True: the wall's normal stress is held (lagged from the last step)
         # lag_pressure: the yield pressure (and wall normal stress) are those of the previous step,
         # so each step is a convex problem (converges); they are relaxed towards the new pressure
@@ -215,11 +236,7 @@ class ALG2:
             if mu_w > 0:
                 rhs = rhs + pb.plate_uzT_w @ (self.rb * s_b - lam_b).ravel()
             if dilatancy and law.K > 0:
-                # I diverges where p -> 0 (free surface); the dilatancy uses I capped at I_CAP
-                I = np.minimum(law.inertial(gd, np.maximum(py, 1e-12)), I_CAP)
-                g = law.tan_psi(phi_q, I) * gd
-                if dt > 0:
-                    g = g / (1.0 + law.K * phi_q * gd * dt)
+                g = dilatancy_rate(law, phi_q, gd, py, dt, fl, g_q, self.creep_dilates)
             else:
                 g = np.zeros_like(gd)
             G = D.divergence_load(g)

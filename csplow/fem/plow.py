@@ -94,6 +94,9 @@ def _settings(scene):
         raise InputError(f"fem: domain depth {H:g} d is above the plate tip; allowed: bed.depth >= plate.depth")
     if f.mesh_h > 0.25 * min(1.0, f.domain_length):
         raise InputError(f"fem.mesh_h = {f.mesh_h:g} is too coarse for the plate; allowed: <= 0.25")
+    if not f.creep_dilates and f.rheology != "nonlocal":
+        raise InputError("fem.creep_dilates = false needs fem.rheology = 'nonlocal' (the local law has no "
+                         "creep below its yield threshold); allowed with 'local': true")
     return f, H
 
 
@@ -139,7 +142,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                           g_min=max(f.regularisation, 1e-6) / mat.mu_s)
         return ALG2(prob, law, r0=f.augmentation, relax=f.pressure_relaxation, p_floor=f.pressure_floor,
                     tol=f.tolerance, max_iter=f.max_iterations, phi_ref=mat.phi0, delta=f.regularisation,
-                    fluidity=fl)
+                    fluidity=fl, creep_dilates=f.creep_dilates)
 
     def make_filter(mesh):
         return HelmholtzFilter(mesh, f.filter_length) if f.filter_length > 0 else (lambda x: x)

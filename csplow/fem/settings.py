@@ -30,6 +30,11 @@ SETTINGS: dict[str, Field] = {
                       "as the elements) or 'nonlocal' (granular fluidity with the cooperativity length "
                       "xi = material.nonlocal_A d_g / sqrt(|mu - mu_qs(phi)|), Kamrin & Koval 2012; resolve xi: "
                       "mesh_h < xi; see docs/localisation.md)", choices=("local", "nonlocal")),
+    "creep_dilates": Field(bool, True, "", "nonlocal law only: material creeping below its yield threshold "
+                           "mu_qs(phi) (flowing only because fluidity diffuses in) dilates at tan psi gamma_dot like "
+                           "yielded material (true), or keeps its volume (false: the dilatancy uses the local law's "
+                           "rate mu g_loc <= gamma_dot at the current stress ratio; a probe of what erodes the dense "
+                           "bed, docs/localisation.md)"),
     "filter_length": Field(float, 0.0, "d", "length of the Helmholtz filter of phi seen by mu_eff and "
                            "tan psi (0 = local law; > 0 gives the softening a length scale)", low=0.0, high=1.0),
     "pressure_relaxation": Field(float, 0.5, "", "relaxation of the pressure that sets the yield "

@@ -56,3 +56,34 @@ def test_fluidity_decays_over_the_cooperativity_length():
     e1, e2 = _error(25), _error(50)  # h = 0.008 (xi0/2), 0.004
     assert e2 < 1e-2, e2
     assert np.log2(e1 / e2) == pytest.approx(2.0, abs=0.3), (e1, e2)
+
+
+def test_creep_keeps_its_volume_only_when_asked():
+    """fem.creep_dilates: the dilating rate is the flow's γ̇ (default) or the local law's rate μ g_loc.
+
+    Where the fluidity is the local one (uniform shear) both give tan ψ γ̇; in sub-yield material
+    (μ < μ_qs(φ), g from a neighbour) the default dilates at tan ψ γ̇ and ``creep_dilates=False`` gives 0;
+    above the threshold with g > g_loc (creep-enhanced) the rate is μ g_loc < γ̇.
+    """
+    from csplow.fem.alg2 import dilatancy_rate
+
+    m = MeshTri.init_tensor(np.linspace(0, 1, 5), np.linspace(0, 1, 5))
+    D = Discretisation(m)
+    fl = Fluidity(D, LAW, A=A, grain_ratio=EPS, g_min=1e-9)
+    phi, p = 0.62, 0.8  # dense: tan psi > 0, mu_qs = 0.44
+    shape = (D.nel, D.nq)
+    gd = np.full(shape, 3.0)
+    g_loc = fl.update(gd, np.full(shape, p), np.full(D.nel, phi))  # uniform: g = g_loc
+    args = (LAW, np.full(shape, phi), gd, np.full(shape, p), 0.0, fl)
+    total = dilatancy_rate(*args, g_q=g_loc)
+    assert np.all(total > 0)
+    assert np.allclose(dilatancy_rate(*args, g_q=g_loc, creep_dilates=False), total, rtol=1e-6)
+    # sub-yield creep: mu = 0.3 < mu_qs
+    g_sub = np.full(shape, 3.0 / 0.3)
+    assert np.allclose(dilatancy_rate(*args, g_q=g_sub), total)
+    assert np.all(dilatancy_rate(*args, g_q=g_sub, creep_dilates=False) == 0.0)
+    # above the threshold with 5 % more than the local fluidity: mu = mu_eff/1.05, between mu_qs and mu_eff
+    mu = 3.0 / (1.05 * g_loc)
+    assert np.all((mu > 0.44) & (mu < LAW.mu_eff(phi, LAW.inertial(3.0, p))))
+    part = dilatancy_rate(*args, g_q=1.05 * g_loc, creep_dilates=False)
+    assert np.all((part > 0) & (part < 0.9 * total))

@@ -58,6 +58,9 @@ def test_bad_setting_is_input_error():
         sc.with_values({"fem.mesh_h": -1.0})
     with pytest.raises(InputError, match="fem.method"):
         sc.with_values({"fem.method": "newton"})
+    # a setting that only means something with another: refused before anything runs or is written
+    with pytest.raises(InputError, match="fem.creep_dilates = false needs fem.rheology = 'nonlocal'"):
+        run(sc.with_values({"fem.creep_dilates": False}), out_dir=None)
 
 
 def test_unconverged_step_raises():
