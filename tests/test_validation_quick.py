@@ -80,3 +80,18 @@ def test_fem_power_budget_quick_closes_the_balance():
         assert r["residual_max"] < 4e-3, r["residual_max"]
         assert 0.0 <= r["dense_share_min"] <= r["dense_share_max"] <= 1.0
         assert r["lift_share"] > 0 and r["shear_share"] > 0.5
+
+
+def test_fem_time_step_quick_measures_the_implicit_dilatancy_factor():
+    """Two time steps of the resolved band: both complete with finite force and band width, and the band's
+    shear rate does not depend on Δt (so the implicit factor K φ0 γ̇ Δt doubles with Δt, within 10 %)."""
+    start = time.time()
+    run_script("validation/fem_time_step.py", "--quick")
+    doc = fresh_json(FIG / "fem_time_step_quick.json", start)
+    runs = {r["dt"]: r for r in doc["runs"]}
+    assert sorted(runs) == [0.1, 0.2]
+    for r in runs.values():
+        assert r["complete"], r.get("error")
+        assert math.isfinite(r["F_mean"]) and math.isfinite(r["band_width"]), r["dt"]
+    ratio = runs[0.2]["implicit_factor_band"] / runs[0.1]["implicit_factor_band"]
+    assert 1.8 < ratio < 2.2, ratio

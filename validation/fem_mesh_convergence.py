@@ -60,6 +60,14 @@ FIG = ROOT / "docs" / "figures"
 
 
 # ------------------------------------------------------------------------------------------ measuring
+def shear_rates(gd):
+    """γ̇₉₉, the 99th percentile of the shear rate over the quadrature points (the tip's), and the band's
+    median γ̇ (over the points with γ̇ > 0.3 γ̇₉₉, the definition of docs/localisation.md's ξ in the band)."""
+    gd99 = float(np.percentile(gd, 99))
+    band = gd[gd > 0.3 * gd99]
+    return {"gd99": gd99, "gd_band": float(np.median(band)) if band.size else None}
+
+
 class Recorder:
     """Per step of one run (csplow.fem.run's ``on_step``): the plate force (rho_s g d^2 per unit width, as the
     solver reports it), theta, the band width and the dense share of the shear work (csplow.fem.power: the
@@ -75,7 +83,8 @@ class Recorder:
         bw = band_width(xs, s, step.theta)
         dense = power_balance(step.solver, step.state, step.phi, self.phi_split)["dense_share"]
         self.steps.append({"F": float(step.info["F_x"]), "theta": float(step.theta),
-                           "iterations": int(step.info["iterations"]), "dense_share": dense, **bw})
+                           "iterations": int(step.info["iterations"]), "dense_share": dense,
+                           **shear_rates(step.state["gd"]), **bw})
         self.profile = (xs, s, float(step.theta))
 
 
@@ -105,7 +114,8 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
     from csplow.fem import run
 
     sc = scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps, initial_outer, top, overrides)
-    row = {"phi0": phi0, "h": h, "filter_length": filter_length if law == "filtered" else 0.0, "law": law}
+    row = {"phi0": phi0, "h": h, "filter_length": filter_length if law == "filtered" else 0.0, "law": law,
+           "dt": time_step}
     t0 = time.perf_counter()
     rec = Recorder(0.5 * (phi0 + sc.material.phi_c))
     try:
@@ -147,6 +157,9 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
         row["x_band"] = float(np.nanmean(np.array([s_["x_band"] for s_ in st])[half]))
         ds = np.array([s_["dense_share"] for s_ in st])[half]
         row["dense_share"] = [float(np.mean(ds)), float(np.min(ds)), float(np.max(ds))]
+        for k in ("gd99", "gd_band"):  # v/d, means over the second half
+            vals = [s_[k] for s_, keep in zip(st, half) if keep and s_[k] is not None]
+            row[k] = float(np.mean(vals)) if vals else None
         Fh, xh = np.asarray(F)[half], np.asarray(x)[half]
         row["F_mean"] = float(Fh.mean())
         try:
@@ -198,13 +211,14 @@ def observed_order(h, q):
     return 0.5 * (lo + hi)
 
 
-def convergence(rows, key):
-    """Orders, log-log slope and the Richardson extrapolation of quantity ``key`` over the complete levels."""
+def convergence(rows, key, size="h"):
+    """Orders, log-log slope and the Richardson extrapolation of quantity ``key`` over the complete levels
+    (levels of the resolution ``size``: the element size h, or the time step for fem_time_step.py)."""
     ok = [r for r in rows if r.get("complete") and r.get(key) is not None]
     if key == "delta_L_d":  # a period only where the force oscillates (else: crossings of a solver-level wander)
         ok = [r for r in ok if r.get("sigma_F") is not None and r["sigma_F"] >= OSCILLATING * r["F_mean"]]
-    ok.sort(key=lambda r: -r["h"])
-    h = [r["h"] for r in ok]
+    ok.sort(key=lambda r: -r[size])
+    h = [r[size] for r in ok]
     q = [r[key] for r in ok]
     orders = [observed_order(h[k:k + 3], q[k:k + 3]) for k in range(len(ok) - 2)]
     out = {"h": h, "q": q, "orders": orders,
@@ -225,7 +239,9 @@ def _f(v, fmt):
 def markdown(rows, conv, meta):
     L = [f"FEM mesh convergence ({meta['mode']} mode, `{meta['command']}`), {meta['scene']} scene "
          f"({meta['top']} top" + (f", v = {meta['plate_speed']:.4g} m/s, Fr = v/√(gd) = {meta['froude']:.3g}"
-                                  if "plate_speed" in meta else "") + f"), drag {meta['distance_d']:g} d, Δt = {meta['dt_d']:.4g} d/v, filter length "
+                                  if "plate_speed" in meta else "") + f"), drag {meta['distance_d']:g} d, " + (
+             f"Δt = {meta['dt_d']:.4g} d/v" if meta.get("dt_d") is not None else f"Δt = {meta['dt_per_h']:g} h (per level)")
+         + ", filter length "
          f"l = {meta['filter_length']:g} d, nonlocal A d_g = {meta['A_dg_d']:.4g} d; "
          "w, w_slope in d (normal to the band, at z = −d/2), F in ρgWd², over the second half of the drag; dense "
          "share: the part of the shear work in material denser than (φ0 + φc)/2 (csplow.fem.power), mean [min, max] "
@@ -370,6 +386,9 @@ def main(argv=None):
                     help="keep the existing output's runs of other laws or other phi0 (same scene, top, drag, dt, levels)")
     ap.add_argument("--distance", type=float, default=2.0, help="drag distance in plate depths")
     ap.add_argument("--time-step", type=float, default=0.1, help="fem.time_step in d/v")
+    ap.add_argument("--dt-per-h", type=float, default=None, metavar="C",
+                    help="refine the time step with the mesh: fem.time_step = C h on each level (the band's shear "
+                         "per step, ~ v dt / h, stays fixed); replaces --time-step")
     ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
     ap.add_argument("--replot", action="store_true", help="table, orders and figure again from the stored json")
     a = ap.parse_args(argv)
@@ -391,8 +410,11 @@ def main(argv=None):
     phis = a.phi0 or ([round(phi_c + 0.017, 4)] if quick else [round(phi_c + 0.017, 4), round(phi_c - 0.023, 4)])
     laws = a.laws or (["local", "nonlocal"] if quick else list(LAWS))
     max_steps, initial_outer = (6, 4) if quick else (0, None)
+    if a.dt_per_h is not None and a.dt_per_h <= 0:
+        ap.error(f"--dt-per-h must be > 0, got {a.dt_per_h}")
     nst = max(int(math.ceil(a.distance / a.time_step - 1e-9)), 16)
-    dt = a.distance / nst if nst == 16 else a.time_step
+    # with --dt-per-h the time step is the level's (dt_d = None: it is not one number)
+    dt = None if a.dt_per_h is not None else (a.distance / nst if nst == 16 else a.time_step)
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                                 text=True).stdout.strip()
@@ -405,12 +427,15 @@ def main(argv=None):
         f" --set {kv}" for kv in a.overrides) + (f" --tag {a.tag}" if a.tag else "") + (
         f" --phi0 {' '.join(f'{p:g}' for p in a.phi0)}" if a.phi0 else "") + (
         f" --levels {' '.join(f'{h:g}' for h in a.levels)}" if a.levels else "") + (
-        f" --distance {a.distance:g}" if a.distance != 2.0 else "")
+        f" --distance {a.distance:g}" if a.distance != 2.0 else "") + (
+        f" --time-step {a.time_step:g}" if a.time_step != 0.1 and a.dt_per_h is None else "") + (
+        f" --dt-per-h {a.dt_per_h:g}" if a.dt_per_h is not None else "")
     meta = {"mode": "quick" if quick else "default", "command": cmd, "levels": levels, "phi0": phis,
             "scene": sc0.name, "top": a.top, "overrides": overrides,
             "plate_speed": sc0.plate.speed, "froude": sc0.plate.speed / math.sqrt(sc0.bed.gravity * sc0.plate.depth), "laws": laws, "phi_c": phi_c,
             "A_dg_d": sc0.material.nonlocal_A * sc0.material.grain_diameter / sc0.plate.depth,
-            "filter_length": a.filter_length, "distance_d": a.distance, "dt_d": dt, "max_steps": max_steps,
+            "filter_length": a.filter_length, "distance_d": a.distance, "dt_d": dt, "dt_per_h": a.dt_per_h,
+            "max_steps": max_steps,
             "commit": commit, "csplow_tree_modified": dirty, "z_line_d": Z_LINE,
             "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
     stem = "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + (
@@ -429,7 +454,7 @@ def main(argv=None):
         # outputs from before --scene/--top were paper-bulk runs with its (fixed) top
         om.setdefault("top", "fixed")
         om.setdefault("scene", "paper-bulk")
-        keys = ("distance_d", "dt_d", "levels", "top", "scene")
+        keys = ("distance_d", "dt_d", "dt_per_h", "levels", "top", "scene")
         if not all(om.get(k) == meta[k] for k in keys):
             ap.error(f"--add: {stem}.json was run with other settings ({ {k: om.get(k) for k in keys} }); "
                      f"this run: { {k: meta[k] for k in keys} }")
@@ -465,7 +490,8 @@ def main(argv=None):
 def run_cases(cases, a, max_steps, initial_outer, overrides):
     """The runs of the study, one after another or (``--jobs`` > 1) in worker processes of one thread each;
     yields each row as it completes, finest meshes started first."""
-    args = [(a.scene, phi0, h, law, a.filter_length, a.distance, a.time_step, max_steps, initial_outer, a.top,
+    args = [(a.scene, phi0, h, law, a.filter_length, a.distance, a.time_step if a.dt_per_h is None else a.dt_per_h * h,
+             max_steps, initial_outer, a.top,
              overrides) for phi0, law, h in cases]
     if a.jobs > 1:
         args.sort(key=lambda arg: arg[2])  # finest meshes first: the longest runs start at once
