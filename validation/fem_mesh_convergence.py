@@ -507,6 +507,12 @@ def write(stem, meta, rows, phis, with_figure=True):
         for law in laws:
             rr = [r for r in rows if r["phi0"] == phi0 and r["law"] == law]
             conv.append({"phi0": phi0, "law": law, **{k: convergence(rr, k) for k in QUANTITIES}})
+    write_study(stem, meta, rows, conv, markdown, figure, with_figure)
+
+
+def write_study(stem, meta, rows, conv, markdown, figure, with_figure=True):
+    """A convergence study's json, its table (``markdown(rows, conv, meta)``, printed once the study is
+    complete) and, ``with_figure``, its figure (``figure(rows, meta, path)``) under docs/figures."""
     FIG.mkdir(parents=True, exist_ok=True)
     (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "runs": rows, "convergence": conv}, indent=1,
                                                  default=lambda o: None))

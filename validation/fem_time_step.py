@@ -34,7 +34,7 @@ import numpy as np
 from csplow import load_scene
 
 import parallel  # validation/parallel.py, beside this script
-from fem_mesh_convergence import OSCILLATING, convergence, one
+from fem_mesh_convergence import OSCILLATING, convergence, one, write_study
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -140,15 +140,7 @@ def figure(rows, meta, path):
 def write(stem, meta, rows, with_figure=True):
     conv = [{"case": c, **{k: convergence([r for r in rows if r["case"] == c], k, size="dt") for k in QUANTITIES}}
             for c in meta["cases"]]
-    FIG.mkdir(parents=True, exist_ok=True)
-    (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "runs": rows, "convergence": conv}, indent=1,
-                                                 default=lambda o: None))
-    md = markdown(rows, conv, meta)
-    (FIG / f"{stem}.md").write_text(md)
-    if not meta.get("partial"):
-        print(md)
-    if with_figure:
-        figure(rows, meta, FIG / f"{stem}.png")
+    write_study(stem, meta, rows, conv, markdown, figure, with_figure)
 
 
 def main(argv=None):
