@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import subprocess
 import time
 from pathlib import Path
@@ -50,7 +49,7 @@ QUANTITIES = ("F_mean", "sigma_F", "delta_L_d", "band_width")
 def run_one(case, phi0, h, dt, distance, max_steps, initial_outer):
     c = CASES[case]
     row = one("paper-bulk", phi0, h, c["law"], 0.0, distance, dt, max_steps, initial_outer, "fixed", c["overrides"])
-    row["case"], row["dt"] = case, dt
+    row["case"] = case  # row["dt"] is set by one()
     sc = load_scene("paper-bulk").with_values(c["overrides"])
     K = sc.material.dilatancy_K
     row["implicit_factor"] = (K * phi0 * row["gd99"] * dt) if row.get("gd99") else None
