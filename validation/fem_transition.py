@@ -335,7 +335,9 @@ def wedge_table(rows):
     return lines
 
 
-def write(doc, stem):
+def write(doc, stem, with_figure=True):
+    """The json, the markdown table and (``with_figure``) the figure of ``doc``; a partial doc (a sweep still
+    running: ``meta["partial"]``) gets its json and table, so that a stopped sweep keeps its finished runs."""
     FIG.mkdir(parents=True, exist_ok=True)
     (FIG / f"{stem}.json").write_text(json.dumps(doc, indent=1))
     m = doc["meta"]
@@ -344,9 +346,12 @@ def write(doc, stem):
             f"{m['distance_d']:g} d. φc = {m['phi_c']}.", "", *table(doc["rows"]), "",
             "The wedge model's cycle for the same friction law (csplow.wedge.model.scene_cycle; smooth plate):", "",
             *wedge_table(doc["rows"]), ""]
+    if m.get("partial"):
+        text.insert(1, f"\n**Partial: {len(doc['rows'])} of {m['runs_planned']} runs finished.**")
     (FIG / f"{stem}.md").write_text("\n".join(text))
-    print("\n".join(text))
-    plot(doc, FIG / f"{stem}.png")
+    if with_figure:
+        print("\n".join(text))
+        plot(doc, FIG / f"{stem}.png")
 
 
 def plot(doc, path):
@@ -665,6 +670,10 @@ def main(argv=None):
                                          "delta_L_over_d", "stationary_fraction", "stationary_fraction_resolved",
                                          "renewals", "front_speed_median_v", "wall_s", "error")}
         print(json.dumps(brief), flush=True)
+        done = [r for r in rows if r is not None]
+        if len(done) < len(rows):
+            write({"meta": {**meta, "partial": True, "runs_planned": len(rows)}, "rows": done}, stem,
+                  with_figure=False)
     meta["total_wall_s"] = time.perf_counter() - t_all
     write({"meta": meta, "rows": rows}, stem)
     return 1 if any("error" in r for r in rows) else 0
