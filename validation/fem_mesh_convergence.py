@@ -236,6 +236,21 @@ def _f(v, fmt):
     return "—" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
 
 
+def event_spacings(row):
+    """The plate travel between successive positive-slope crossings of F_D over the second half of a run's
+    record, in d (ΔL is their mean; with three or four events per window their spread is ΔL's sampling
+    error, which the table shows beside it)."""
+    x, F = np.asarray(row.get("x_d", ())), np.asarray(row.get("F", ()))
+    if x.size < 2:
+        return np.array([])
+    half = x >= 0.5 * x[-1]
+    try:
+        FD = analysis.drag_force(x[half], F[half])
+    except analysis.AnalysisError:
+        return np.array([])
+    return np.diff(analysis.positive_crossings(x[half], FD))
+
+
 def markdown(rows, conv, meta):
     L = [f"FEM mesh convergence ({meta['mode']} mode, `{meta['command']}`), {meta['scene']} scene "
          f"({meta['top']} top" + (f", v = {meta['plate_speed']:.4g} m/s, Fr = v/√(gd) = {meta['froude']:.3g}"
@@ -247,14 +262,16 @@ def markdown(rows, conv, meta):
          "share: the part of the shear work in material denser than (φ0 + φc)/2 (csplow.fem.power), mean [min, max] "
          "over the second half's steps."
          + (" **Partial: the study is still running or was stopped.**" if meta.get("partial") else ""), "",
-         "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F | ΔL/d | dense share [min, max] | travel/d | steps "
+         "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F | ΔL/d (crossings; spacings) | dense share [min, max] | travel/d | steps "
          "| ALG2 its | wall [s] | outcome |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         w = r.get("band_width")
         out = "ok" if r["complete"] else "failed: " + r["error"].split(";")[0][:110]
         dl = r.get("delta_L_d")
-        dls = _f(dl, ".3f") if dl is not None else f"— ({r.get('n_crossings', 0)} crossing{'s' if r.get('n_crossings', 0) != 1 else ''})"
+        gaps = event_spacings(r)
+        dls = (f"{dl:.3f} ({r['n_crossings']}; {', '.join(f'{g:.2f}' for g in gaps)})" if dl is not None else
+               f"— ({r.get('n_crossings', 0)} crossing{'s' if r.get('n_crossings', 0) != 1 else ''})")
         ds = r.get("dense_share")
         dss = f"{ds[0]:.3f} [{ds[1]:.3f}, {ds[2]:.3f}]" if ds else "—"
         L.append(f"| {r['phi0']:.4g} | {r['law']} | {r['h']:g} | {r.get('elements', '—')} | {_f(w, '.4f')} | "
@@ -444,7 +461,7 @@ def main(argv=None):
         if not (FIG / f"{stem}.json").exists():
             ap.error(f"--replot: no {stem}.json in {FIG}; run the study first")
         old = json.loads((FIG / f"{stem}.json").read_text())
-        write(stem, old["meta"], old["runs"], old["meta"]["phi0"])
+        write(stem, old["meta"], old["runs"], old["meta"]["phi0"], with_figure=not old["meta"].get("partial"))
         return
     kept, run_phis, run_laws = [], list(phis), list(laws)
     if a.add and (FIG / f"{stem}.json").exists():
