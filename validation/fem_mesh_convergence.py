@@ -211,12 +211,18 @@ def observed_order(h, q):
     return 0.5 * (lo + hi)
 
 
+def oscillates(row):
+    """Whether a complete run's force oscillates (σ_F ≥ OSCILLATING ⟨F⟩) with a period ΔL."""
+    return bool(row.get("complete") and row.get("delta_L_d") is not None and row.get("sigma_F") is not None
+                and row["sigma_F"] >= OSCILLATING * row["F_mean"])
+
+
 def convergence(rows, key, size="h"):
     """Orders, log-log slope and the Richardson extrapolation of quantity ``key`` over the complete levels
     (levels of the resolution ``size``: the element size h, or the time step for fem_time_step.py)."""
     ok = [r for r in rows if r.get("complete") and r.get(key) is not None]
     if key == "delta_L_d":  # a period only where the force oscillates (else: crossings of a solver-level wander)
-        ok = [r for r in ok if r.get("sigma_F") is not None and r["sigma_F"] >= OSCILLATING * r["F_mean"]]
+        ok = [r for r in ok if oscillates(r)]
     ok.sort(key=lambda r: -r[size])
     h = [r[size] for r in ok]
     q = [r[key] for r in ok]
@@ -236,19 +242,37 @@ def _f(v, fmt):
     return "—" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
 
 
+def _second_half(row):
+    x, F = np.asarray(row.get("x_d", ())), np.asarray(row.get("F", ()))
+    if x.size < 2:
+        return x, F
+    half = x >= 0.5 * x[-1]
+    return x[half], F[half]
+
+
+def half_window_sigma(row):
+    """σ_F of each half of the analysis window (the third and fourth quarters of the drag): how much
+    σ_F moves with the events that fall in the window, its sampling error; () where undefined."""
+    x, F = _second_half(row)
+    if x.size < 2 * analysis.MIN_SAMPLES:
+        return ()
+    mid = 0.5 * (x[0] + x[-1])
+    try:
+        return tuple(analysis.sigma_F(analysis.drag_force(x[k], F[k])) for k in (x <= mid, x >= mid))
+    except analysis.AnalysisError:
+        return ()
+
+
 def event_spacings(row):
     """The plate travel between successive positive-slope crossings of F_D over the second half of a run's
     record, in d (ΔL is their mean; with three or four events per window their spread is ΔL's sampling
     error, which the table shows beside it)."""
-    x, F = np.asarray(row.get("x_d", ())), np.asarray(row.get("F", ()))
-    if x.size < 2:
-        return np.array([])
-    half = x >= 0.5 * x[-1]
+    x, F = _second_half(row)
     try:
-        FD = analysis.drag_force(x[half], F[half])
+        FD = analysis.drag_force(x, F)
     except analysis.AnalysisError:
         return np.array([])
-    return np.diff(analysis.positive_crossings(x[half], FD))
+    return np.diff(analysis.positive_crossings(x, FD))
 
 
 def markdown(rows, conv, meta):
@@ -262,21 +286,21 @@ def markdown(rows, conv, meta):
          "share: the part of the shear work in material denser than (φ0 + φc)/2 (csplow.fem.power), mean [min, max] "
          "over the second half's steps."
          + (" **Partial: the study is still running or was stopped.**" if meta.get("partial") else ""), "",
-         "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F | ΔL/d (crossings; spacings) | dense share [min, max] | travel/d | steps "
+         "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F (each half of the window) | ΔL/d (crossings; spacings) | dense share [min, max] | travel/d | steps "
          "| ALG2 its | wall [s] | outcome |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         w = r.get("band_width")
         out = "ok" if r["complete"] else "failed: " + r["error"].split(";")[0][:110]
         dl = r.get("delta_L_d")
-        gaps = event_spacings(r)
+        gaps, halves = event_spacings(r), half_window_sigma(r)
         dls = (f"{dl:.3f} ({r['n_crossings']}; {', '.join(f'{g:.2f}' for g in gaps)})" if dl is not None else
                f"— ({r.get('n_crossings', 0)} crossing{'s' if r.get('n_crossings', 0) != 1 else ''})")
         ds = r.get("dense_share")
         dss = f"{ds[0]:.3f} [{ds[1]:.3f}, {ds[2]:.3f}]" if ds else "—"
         L.append(f"| {r['phi0']:.4g} | {r['law']} | {r['h']:g} | {r.get('elements', '—')} | {_f(w, '.4f')} | "
                  f"{_f(None if w is None else w / r['h'], '.2f')} | {_f(r.get('band_width_slope'), '.4f')} | "
-                 f"{_f(r.get('F_mean'), '.4f')} | {_f(r.get('sigma_F'), '.4f')} | {dls} | {dss} | {r['travel_d']:.2f} | "
+                 f"{_f(r.get('F_mean'), '.4f')} | {_f(r.get('sigma_F'), '.4f')} ({', '.join(f'{v:.4f}' for v in halves) or '—'}) | {dls} | {dss} | {r['travel_d']:.2f} | "
                  f"{r['steps']} | {r.get('iterations', '—')} | {r['wall_s']:.0f} | {out} |")
     L += ["", "Observed orders (Richardson, successive triples of complete levels, coarse → fine), log-log slope "
           "α (q ∝ h^α) and the Richardson-extrapolated limit (ΔL only over the levels whose force oscillates, "
@@ -320,6 +344,11 @@ def figure(rows, meta, path):
             ok = [r for r in rr if r["complete"] and r.get(key) is not None]
             a.plot([r["h"] for r in ok], [r[key] for r in ok], marker=mk[c[1]], color=col[c], label=lab,
                    ls=dash[c[1]])
+            if key == "sigma_F":  # the range of σ_F over the two halves of the window: its sampling error
+                for r in ok:
+                    hv = half_window_sigma(r)
+                    if hv:
+                        a.plot([r["h"]] * 2, [min(hv), max(hv)], color=col[c], lw=0.8, alpha=0.6)
             bad = [r for r in rr if not r["complete"] and r.get(key) is not None]
             if bad:
                 a.plot([r["h"] for r in bad], [r[key] for r in bad], marker="x", ms=9, mew=2, ls="none", color=col[c])
@@ -342,7 +371,7 @@ def figure(rows, meta, path):
     ax[0, 1].set_xscale("log")
     ax[0, 2].set_xlabel("element size h / d")
     ax[0, 2].set_ylabel(r"$\sigma_F / \rho g W d^2$ (second half, cubic drift removed)")
-    ax[0, 2].set_title("(c) force fluctuation")
+    ax[0, 2].set_title("(c) force fluctuation (bars: σ_F of each half of the window)", fontsize=10)
     ax[0, 2].set_xscale("log")
     for a in ax[0, 1:]:
         a.legend(fontsize=7)
@@ -350,9 +379,26 @@ def figure(rows, meta, path):
     cmap = plt.get_cmap("viridis")
     # the speed across the band, densest φ0: one panel per law; with one law, one panel per φ0
     shown = [(dense, law) for law in ("local", "nonlocal", "filtered") if law in meta["laws"]][:2]
-    if len(shown) == 1:
+    oscillating = [c for c in cases if any(oscillates(r) for r in rows if (r["phi0"], r["law"]) == c)]
+    if len(shown) == 1 and oscillating:
+        # one law whose force oscillates: the period's convergence beside the densest φ0's band profile
+        a = ax[1, 1]
+        for c in oscillating:
+            rr = sorted([r for r in rows if (r["phi0"], r["law"]) == c and oscillates(r)], key=lambda r: r["h"])
+            a.plot([r["h"] for r in rr], [r["delta_L_d"] for r in rr], marker=mk[c[1]], color=col[c],
+                   label=f"φ0 = {c[0]:.4g}, {c[1]}")
+            for r in rr:
+                g = event_spacings(r)
+                if g.size:
+                    a.plot([r["h"]] * 2, [g.min(), g.max()], color=col[c], lw=0.8, alpha=0.6)
+        a.set_xscale("log")
+        a.set_xlabel("element size h / d")
+        a.set_ylabel("ΔL / d (second half)")
+        a.set_title("(e) oscillation length (bars: shortest to longest event spacing)", fontsize=10)
+        a.legend(fontsize=7)
+    elif len(shown) == 1:
         shown = [(phi, shown[0][1]) for phi in sorted({r["phi0"] for r in rows}, reverse=True)][:2]
-    if len(shown) == 1:
+    if len(shown) == 1 and not oscillating:
         ax[1, 1].set_visible(False)
     for j, (phi_shown, law) in enumerate(shown):
         a = ax[1, j]
