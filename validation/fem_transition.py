@@ -51,6 +51,7 @@ How to run (one run at a time; ~40–160 s each on the default mesh, ~15–25 mi
     python validation/fem_transition.py --quick         # CI smoke test, ~60-90 s on one core: *_quick.*
     python validation/fem_transition.py --replot        # table and figure again from the stored json
     python validation/fem_transition.py --jobs 2        # two runs at once (one thread each)
+    python validation/fem_transition.py --distance 16 --phi0 0.62 --tag 16d   # longer drags: more events
     python validation/fem_transition.py --rheology nonlocal   # the same study with another flow rule
     python validation/fem_transition.py --rheology nonlocal --set plate.depth=0.004096 \
         --set plate.speed=0.009 --tag small-plate                 # ... on the 16-grain plate (ξ resolved)
@@ -606,6 +607,8 @@ def main(argv=None):
     ap.add_argument("--phi0", type=float, nargs="+", default=None, help="packing fractions of the sweep")
     ap.add_argument("--speeds", type=float, nargs="+", default=None, help="plate speeds (m/s) of the speed sweep")
     ap.add_argument("--replot", action="store_true", help="rewrite the table and figure from the stored json")
+    ap.add_argument("--distance", type=float, default=None,
+                    help="drag distance in d (default 8; the window stays x >= 2 d): longer drags, more events")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="scene value for every run, e.g. plate.depth=0.004096 (repeatable; use with --tag)")
     ap.add_argument("--tag", default="", help="suffix of the output names (for a variant made with --set)")
@@ -634,6 +637,10 @@ def main(argv=None):
         ap.error(str(exc))
     if a.phi0:
         mode["phi0"] = a.phi0
+    if a.distance is not None:
+        if not a.distance > 2 * mode["window_d"]:
+            ap.error(f"--distance must exceed twice the window start ({2 * mode['window_d']:g} d), got {a.distance:g}")
+        mode["distance_d"] = a.distance
     mode["speeds"] = a.speeds or [round(f * mode["v_ref"], 6) for f in mode["speed_factors"]]
     change, suffix = rheology_change(a.rheology)
     # --quick never overwrites the full results, nor a variant the default ones
@@ -653,7 +660,8 @@ def main(argv=None):
     cmd = "python validation/fem_transition.py" + (" --quick" if a.quick else "") + \
         (f" --rheology {a.rheology}" if change else "") + "".join(f" --set {kv}" for kv in a.overrides) + \
         (f" --tag {a.tag}" if a.tag else "") + (f" --phi0 {' '.join(f'{p:g}' for p in a.phi0)}" if a.phi0 else "") + \
-        (f" --speeds {' '.join(f'{v:g}' for v in a.speeds)}" if a.speeds else "")
+        (f" --speeds {' '.join(f'{v:g}' for v in a.speeds)}" if a.speeds else "") + \
+        (f" --distance {a.distance:g}" if a.distance is not None else "")
     meta = {"mode": "quick" if a.quick else "full", "command": cmd,
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "version": csplow.__version__,
             "code": code_version(), "rheology": getattr(base.fem, "rheology", "local"),
