@@ -371,7 +371,7 @@ def figure(rows, meta, path):
     ax[0, 1].set_xscale("log")
     ax[0, 2].set_xlabel("element size h / d")
     ax[0, 2].set_ylabel(r"$\sigma_F / \rho g W d^2$ (second half, cubic drift removed)")
-    ax[0, 2].set_title("(c) force fluctuation (bars: σ_F of each half of the window)", fontsize=10)
+    ax[0, 2].set_title("(c) σ_F (bars: each half of the window)", fontsize=10)
     ax[0, 2].set_xscale("log")
     for a in ax[0, 1:]:
         a.legend(fontsize=7)
@@ -571,6 +571,68 @@ def write(stem, meta, rows, phis, with_figure=True):
             rr = [r for r in rows if r["phi0"] == phi0 and r["law"] == law]
             conv.append({"phi0": phi0, "law": law, **{k: convergence(rr, k) for k in QUANTITIES}})
     write_study(stem, meta, rows, conv, markdown, figure, with_figure)
+    if with_figure and len(phis) >= 3 and len(laws) == 1:
+        transition_figure(rows, meta, FIG / f"{stem}_phi.png")
+
+
+def wedge_cycle(meta, phi0):
+    """The wedge model's A-B-C cycle for the study's scene at φ0, in ρgWd² and d (csplow.wedge)."""
+    from csplow.wedge.model import scene_cycle
+
+    sc = load_scene(meta["scene"]).with_values({**meta.get("overrides", {}), "material.phi0": phi0})
+    c = scene_cycle(sc)
+    # the wedge works in ½ ρ g W d², ρ = φ0 ρ_s as in the study's force unit
+    return {"sigma_F": 0.5 * c.f_std, "delta_L_d": c.delta_L_over_d if c.periodic else None}
+
+
+def transition_figure(rows, meta, path):
+    """σ_F and ΔL against φ0 − φc on each mesh level (bars: σ_F of each half of the window, the shortest
+    and longest event spacing), with the wedge's cycle for the same law: the transition under refinement."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    phi_c = meta["phi_c"]
+    hs = sorted({r["h"] for r in rows}, reverse=True)
+    cmap = plt.get_cmap("viridis")
+    phis = sorted({r["phi0"] for r in rows})
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.3))
+    for k, h in enumerate(hs):
+        rr = sorted([r for r in rows if r["h"] == h and r["complete"]], key=lambda r: r["phi0"])
+        cc = cmap(k / max(len(hs) - 1, 1))
+        off = (k - 0.5 * (len(hs) - 1)) * 0.0006  # side by side, so that the bars can be told apart
+        x = np.array([r["phi0"] - phi_c for r in rr]) + off
+        ax[0].plot(x, [r["sigma_F"] for r in rr], "o-", color=cc, label=f"h = {h:g} d, Δt = {rr[0]['dt']:g} d/v")
+        for xi, r in zip(x, rr):
+            hv = half_window_sigma(r)
+            if hv:
+                ax[0].plot([xi] * 2, [min(hv), max(hv)], color=cc, lw=1)
+        osc = [(xi, r) for xi, r in zip(x, rr) if r.get("delta_L_d") is not None]
+        ax[1].plot([xi for xi, _ in osc], [r["delta_L_d"] for _, r in osc], "o-", color=cc, label=f"h = {h:g} d")
+        for xi, r in osc:
+            g = event_spacings(r)
+            if g.size:
+                ax[1].plot([xi] * 2, [g.min(), g.max()], color=cc, lw=1)
+    wedge = [wedge_cycle(meta, p) for p in phis]
+    ax[0].plot([p - phi_c for p in phis], [w["sigma_F"] for w in wedge], "k--", marker="s", mfc="none",
+               label="wedge model, same μ(φ) (smooth plate)")
+    per = [(p, w) for p, w in zip(phis, wedge) if w["delta_L_d"] is not None]
+    ax[1].plot([p - phi_c for p, _ in per], [w["delta_L_d"] for _, w in per], "k--", marker="s", mfc="none",
+               label="wedge model")
+    for a in ax:
+        a.axvline(0.0, color="grey", lw=0.8, ls=":")
+        a.set_xlabel("φ0 − φc")
+        a.legend(fontsize=7)
+    ax[0].set_ylabel(r"$\sigma_F / \rho g W d^2$ (second half)")
+    ax[0].set_title("(a) force fluctuation (bars: each half of the window)", fontsize=10)
+    ax[1].set_ylabel("ΔL / d (bars: shortest to longest event spacing)")
+    ax[1].set_title("(b) oscillation length", fontsize=10)
+    fig.suptitle(f"{meta['laws'][0]} law, {meta['scene']}, Δt = {meta.get('dt_per_h') or meta.get('dt_d')}"
+                 + (" h" if meta.get("dt_per_h") else " d/v") + f", {meta['distance_d']:g} d of drag", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
 
 
 def write_study(stem, meta, rows, conv, markdown, figure, with_figure=True):
