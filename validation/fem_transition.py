@@ -51,7 +51,8 @@ How to run (one run at a time; ~40–160 s each on the default mesh, ~15–25 mi
     python validation/fem_transition.py --quick         # CI smoke test, ~60-90 s on one core: *_quick.*
     python validation/fem_transition.py --replot        # table and figure again from the stored json
     python validation/fem_transition.py --jobs 2        # two runs at once (one thread each)
-    python validation/fem_transition.py --distance 16 --phi0 0.62 --tag 16d   # longer drags: more events
+    python validation/fem_transition.py --distance 10 --phi0 0.62 --tag 10d   # longer drags: more events
+        (beyond 10.7 d the paper's 86 cm bed is too short: add --set bed.length=1.5)
     python validation/fem_transition.py --rheology nonlocal   # the same study with another flow rule
     python validation/fem_transition.py --rheology nonlocal --set plate.depth=0.004096 \
         --set plate.speed=0.009 --tag small-plate                 # ... on the 16-grain plate (ξ resolved)
@@ -650,7 +651,7 @@ def main(argv=None):
         for row in doc["rows"]:
             if "record" in row:
                 row.update(front_measures(row["record"]))
-        write(doc, stem)
+        write(doc, stem, with_figure=not doc["meta"].get("partial"))
         return 0
     try:
         base = scene_for(mode["phi0"][0], mode["v_ref"], mode, change)
