@@ -321,6 +321,13 @@ def markdown(rows, conv, meta):
     return "\n".join(L) + "\n"
 
 
+def _range_bar(a, x, values, color, lw=1.0, alpha=1.0):
+    """A vertical bar at x from the smallest to the largest of ``values`` (a sampling error); none if empty."""
+    values = np.asarray(values, dtype=float)
+    if values.size:
+        a.plot([x, x], [values.min(), values.max()], color=color, lw=lw, alpha=alpha)
+
+
 def figure(rows, meta, path):
     import matplotlib
 
@@ -346,9 +353,7 @@ def figure(rows, meta, path):
                    ls=dash[c[1]])
             if key == "sigma_F":  # the range of σ_F over the two halves of the window: its sampling error
                 for r in ok:
-                    hv = half_window_sigma(r)
-                    if hv:
-                        a.plot([r["h"]] * 2, [min(hv), max(hv)], color=col[c], lw=0.8, alpha=0.6)
+                    _range_bar(a, r["h"], half_window_sigma(r), col[c], lw=0.8, alpha=0.6)
             bad = [r for r in rr if not r["complete"] and r.get(key) is not None]
             if bad:
                 a.plot([r["h"] for r in bad], [r[key] for r in bad], marker="x", ms=9, mew=2, ls="none", color=col[c])
@@ -388,9 +393,7 @@ def figure(rows, meta, path):
             a.plot([r["h"] for r in rr], [r["delta_L_d"] for r in rr], marker=mk[c[1]], color=col[c],
                    label=f"φ0 = {c[0]:.4g}, {c[1]}")
             for r in rr:
-                g = event_spacings(r)
-                if g.size:
-                    a.plot([r["h"]] * 2, [g.min(), g.max()], color=col[c], lw=0.8, alpha=0.6)
+                _range_bar(a, r["h"], event_spacings(r), col[c], lw=0.8, alpha=0.6)
         a.set_xscale("log")
         a.set_xlabel("element size h / d")
         a.set_ylabel("ΔL / d (second half)")
@@ -605,15 +608,11 @@ def transition_figure(rows, meta, path):
         x = np.array([r["phi0"] - phi_c for r in rr]) + off
         ax[0].plot(x, [r["sigma_F"] for r in rr], "o-", color=cc, label=f"h = {h:g} d, Δt = {rr[0]['dt']:g} d/v")
         for xi, r in zip(x, rr):
-            hv = half_window_sigma(r)
-            if hv:
-                ax[0].plot([xi] * 2, [min(hv), max(hv)], color=cc, lw=1)
+            _range_bar(ax[0], xi, half_window_sigma(r), cc)
         osc = [(xi, r) for xi, r in zip(x, rr) if r.get("delta_L_d") is not None]
         ax[1].plot([xi for xi, _ in osc], [r["delta_L_d"] for _, r in osc], "o-", color=cc, label=f"h = {h:g} d")
         for xi, r in osc:
-            g = event_spacings(r)
-            if g.size:
-                ax[1].plot([xi] * 2, [g.min(), g.max()], color=cc, lw=1)
+            _range_bar(ax[1], xi, event_spacings(r), cc)
     wedge = [wedge_cycle(meta, p) for p in phis]
     ax[0].plot([p - phi_c for p in phis], [w["sigma_F"] for w in wedge], "k--", marker="s", mfc="none",
                label="wedge model, same μ(φ) (smooth plate)")
