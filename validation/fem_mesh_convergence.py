@@ -294,8 +294,12 @@ def markdown(rows, conv, meta):
         out = "ok" if r["complete"] else "failed: " + r["error"].split(";")[0][:110]
         dl = r.get("delta_L_d")
         gaps, halves = event_spacings(r), half_window_sigma(r)
-        dls = (f"{dl:.3f} ({r['n_crossings']}; {', '.join(f'{g:.2f}' for g in gaps)})" if dl is not None else
-               f"— ({r.get('n_crossings', 0)} crossing{'s' if r.get('n_crossings', 0) != 1 else ''})")
+        if dl is not None and r["complete"] and not oscillates(r):  # crossings of a wander, no period
+            dls = f"steady ({r['n_crossings']} crossings)"
+        elif dl is not None:
+            dls = f"{dl:.3f} ({r['n_crossings']}; {', '.join(f'{g:.2f}' for g in gaps)})"
+        else:
+            dls = f"— ({r.get('n_crossings', 0)} crossing{'s' if r.get('n_crossings', 0) != 1 else ''})"
         ds = r.get("dense_share")
         dss = f"{ds[0]:.3f} [{ds[1]:.3f}, {ds[2]:.3f}]" if ds else "—"
         L.append(f"| {r['phi0']:.4g} | {r['law']} | {r['h']:g} | {r.get('elements', '—')} | {_f(w, '.4f')} | "
