@@ -613,7 +613,7 @@ def transition_figure(rows, meta, path):
         ax[0].plot(x, [r["sigma_F"] for r in rr], "o-", color=cc, label=f"h = {h:g} d, Δt = {rr[0]['dt']:g} d/v")
         for xi, r in zip(x, rr):
             _range_bar(ax[0], xi, half_window_sigma(r), cc)
-        osc = [(xi, r) for xi, r in zip(x, rr) if r.get("delta_L_d") is not None]
+        osc = [(xi, r) for xi, r in zip(x, rr) if oscillates(r)]  # a steady run has crossings, not a period
         ax[1].plot([xi for xi, _ in osc], [r["delta_L_d"] for _, r in osc], "o-", color=cc, label=f"h = {h:g} d")
         for xi, r in osc:
             _range_bar(ax[1], xi, event_spacings(r), cc)
