@@ -12,26 +12,41 @@ import numpy as np
 from csplow import rheology
 
 
+#: where the rate term a I of phi_eq(I) = phi_c - a I acts (``fem.rate_terms``): (in mu_eff, in tan psi)
+RATE_TERMS = {"both": (True, True), "friction": (True, False), "dilatancy": (False, True)}
+
+
 class Law:
     """mu_eff(phi, I) = mu(I) + K (phi - phi_eq(I)) and tan psi, for one scene's ``[material]``.
 
-    ``c_I`` turns dimensionless (gamma_dot, p) into the inertial number.
+    ``c_I`` turns dimensionless (gamma_dot, p) into the inertial number. ``a`` is the slope of phi_eq(I)
+    seen by the friction, ``a_psi`` (default ``a``) the one seen by the dilatancy. The law has them equal;
+    ``fem.rate_terms`` sets one of them to zero to tell apart what the rate term does (docs/localisation.md):
+    in mu_eff it is a rate strengthening K a I, in tan psi an over-dilation, the sheared material driven
+    to phi_c - a I, looser than critical.
+
+    >>> law = Law(0.4, 0.7, 0.3, 0.6, 2.0, 0.2, c_I=0.01, a_psi=0.0)
+    >>> float(law.tan_psi(0.6, 0.1)), round(float(law.mu_eff(0.6, 0.1) - rheology.mu_I(0.1, 0.4, 0.7, 0.3)), 12)
+    (0.0, 0.04)
     """
 
-    def __init__(self, mu_s, mu_2, I0, phi_c, K, a, c_I):
+    def __init__(self, mu_s, mu_2, I0, phi_c, K, a, c_I, a_psi=None):
         self.mu_s, self.mu_2, self.I0 = float(mu_s), float(mu_2), float(I0)
         self.phi_c, self.K, self.a, self.c_I = float(phi_c), float(K), float(a), float(c_I)
+        self.a_psi = self.a if a_psi is None else float(a_psi)
 
     @classmethod
     def from_scene(cls, scene):
         m = scene.material
         d, v, g = scene.plate.depth, scene.plate.speed, scene.bed.gravity
-        return cls(m.mu_s, m.mu_2, m.I0, m.phi_c, m.dilatancy_K, m.phi_eq_slope,
-                   v * m.grain_diameter / (d * np.sqrt(g * d)))
+        in_mu, in_psi = RATE_TERMS[scene.fem.rate_terms]
+        a = m.phi_eq_slope
+        return cls(m.mu_s, m.mu_2, m.I0, m.phi_c, m.dilatancy_K, a if in_mu else 0.0,
+                   v * m.grain_diameter / (d * np.sqrt(g * d)), a_psi=a if in_psi else 0.0)
 
     @property
     def rate_independent(self) -> bool:
-        return self.mu_2 == self.mu_s and self.a == 0.0
+        return self.mu_2 == self.mu_s and self.a == 0.0 and self.a_psi == 0.0
 
     def inertial(self, gamma_dot, p):
         """I = c_I gamma_dot / sqrt(p) (p > 0 assumed clamped by the caller)."""
@@ -46,5 +61,5 @@ class Law:
         return rheology.dmu_dI(I, self.mu_s, self.mu_2, self.I0) + self.K * self.a
 
     def tan_psi(self, phi, I):
-        """tan psi = K (phi - phi_eq(I)) (rheology.tan_psi); div u = tan psi gamma_dot."""
-        return rheology.tan_psi(phi, I, self.phi_c, self.K, self.a)
+        """tan psi = K (phi - phi_eq(I)) (rheology.tan_psi, with phi_eq's slope a_psi); div u = tan psi gamma_dot."""
+        return rheology.tan_psi(phi, I, self.phi_c, self.K, self.a_psi)

@@ -35,6 +35,12 @@ SETTINGS: dict[str, Field] = {
                            "yielded material (true), or keeps its volume (false: the dilatancy uses the local law's "
                            "rate mu g_loc <= gamma_dot at the current stress ratio; a probe of what erodes the dense "
                            "bed, docs/localisation.md)"),
+    "rate_terms": Field(str, "both", "", "where the rate term a I of phi_eq(I) = phi_c - a I acts: 'both' (the "
+                        "law: mu_eff = mu(I) + K (phi - phi_eq(I)), tan psi = K (phi - phi_eq(I))), 'friction' (only the "
+                        "rate strengthening K a I in mu_eff; the dilatancy drives phi to phi_c) or 'dilatancy' (only the "
+                        "over-dilation: tan psi drives phi to phi_eq(I), mu_eff = mu(I) + K (phi - phi_c)); a probe of "
+                        "what the local law's force events need, docs/localisation.md",
+                        choices=("both", "friction", "dilatancy")),
     "filter_length": Field(float, 0.0, "d", "length of the Helmholtz filter of phi seen by mu_eff and "
                            "tan psi (0 = local law; > 0 gives the softening a length scale)", low=0.0, high=1.0),
     "pressure_relaxation": Field(float, 0.5, "", "relaxation of the pressure that sets the yield "
