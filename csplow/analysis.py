@@ -104,6 +104,28 @@ def sigma_F(F_D) -> float:
     return 0.0 if s <= ROUNDOFF * max(abs(float(F_D.mean())), 1e-300) else s
 
 
+def sigma_F_halves(x, F_raw, depth: float | None = None, depth_loose: float | None = None,
+                   drift_order: int = 3) -> tuple[float, float]:
+    """σ_F of each half of a record in plate travel, each half's F_D (:func:`drag_force`) taken on its own.
+
+    Where a record holds a few events, σ_F depends on how many of them fall in the window: the two
+    halves' values bracket that sampling error (a steady oscillation gives two equal values). A wander
+    slower than half the record is partly removed by each half's own detrend, so that both halves fall
+    below the whole record's σ_F: their gap to it measures how much of σ_F is that slow part.
+
+    A sine whose amplitude doubles halfway, on a linear drift (σ = amplitude/√2 in each half):
+
+    >>> x = np.linspace(0.0, 80.0, 8001)
+    >>> F = 5.0 + 0.02 * x + np.sin(2 * np.pi * x) * np.where(x < 40, 1.0, 2.0)
+    >>> [round(s, 2) for s in sigma_F_halves(x, F)]
+    [0.71, 1.41]
+    """
+    x = _as_record("x", x)
+    F_raw = _as_record("F", F_raw, x.size)
+    mid = 0.5 * (x[0] + x[-1])
+    return tuple(sigma_F(drag_force(x[k], F_raw[k], depth, depth_loose, drift_order)) for k in (x <= mid, x >= mid))
+
+
 def positive_crossings(x, F_D, hysteresis: float = 0.0) -> np.ndarray:
     """Plate displacements of the positive-slope zero crossings of F_D − mean(F_D).
 
@@ -242,6 +264,7 @@ def analyze_record(rec: Record, depth: float, width: float | None = None, speed:
     out = {
         "mean_force_N": float(F_D.mean()),
         "sigma_F_N": sigma_F(F_D),
+        "sigma_F_halves_N": None,
         "F_D_min_N": float(F_D.min()),
         "F_D_max_N": float(F_D.max()),
         "delta_L_m": dL,
@@ -254,6 +277,8 @@ def analyze_record(rec: Record, depth: float, width: float | None = None, speed:
         "drag_distance_m": float(x[-1] - x[0]),
         "samples": int(x.size),
     }
+    if x.size >= 2 * MIN_SAMPLES:
+        out["sigma_F_halves_N"] = list(sigma_F_halves(x, rec.F_x, depth, depth_loose))
     if rec.eta_m is not None:
         out["stationary_fraction"] = stationary_fraction(t, rec.eta_m, speed, stationary_tolerance)
     if rec.theta_deg is not None:

@@ -59,9 +59,14 @@ def _cmd_run(args) -> int:
     result = run(scene, out_dir=out, progress=None if not args.quiet else False)
     s = result.summary
     dL = s["delta_L_m"]
-    print(f"{scene.name} ({scene.model}): mean F_D = {s['mean_force_N']:.4g} N, sigma_F = {s['sigma_F_N']:.3g} N, "
+    print(f"{scene.name} ({scene.model}): mean F_D = {s['mean_force_N']:.4g} N, {_sigma_text(s)}, "
           f"delta_L = {'none' if dL is None else f'{dL:.4g} m'}, cpu {s['cpu_seconds']:.3g} s -> {out}")
     return 0
+
+
+def _sigma_text(s) -> str:
+    halves = s.get("sigma_F_halves_N")
+    return f"sigma_F = {s['sigma_F_N']:.3g} N" + (f" (halves {halves[0]:.3g}, {halves[1]:.3g})" if halves else "")
 
 
 def _cmd_analyze(args) -> int:
@@ -76,7 +81,7 @@ def _cmd_analyze(args) -> int:
         raise InputError(f"--out {out}: exists and is not empty; choose a new folder")
     output.write_analysis(out, rec, summary, args.depth, Path(args.forces).name)
     dL = summary["delta_L_m"]
-    print(f"mean F_D = {summary['mean_force_N']:.4g} N, sigma_F = {summary['sigma_F_N']:.3g} N, "
+    print(f"mean F_D = {summary['mean_force_N']:.4g} N, {_sigma_text(summary)}, "
           f"delta_L = {'none' if dL is None else f'{dL:.4g} m'} -> {out}")
     return 0
 

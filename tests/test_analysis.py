@@ -119,3 +119,19 @@ def test_analyze_record_infers_speed_and_scales_forces():
     assert out["stationary_fraction"] == 1.0
     assert out["mean_force_over_rho_g_W_d2"] == pytest.approx(out["mean_force_N"] / (1500 * 9.81 * 0.039 * 0.08**2))
     assert out["theta_mean_deg"] is None and out["mean_F_z_N"] is None
+
+
+def test_sigma_F_halves_brackets_a_changing_amplitude():
+    """A sawtooth of peak-to-peak A over 20 periods, then 2A over 20 more, on a cubic drift: each half's
+    σ_F is its own amplitude's A/√12 (within 2 %: the per-half detrend's projection of 20 periods), the
+    whole record's lies between them; a record of constant amplitude gives two equal halves."""
+    x, F, drift = sawtooth_record(periods=40, n=16001)
+    saw = F - drift
+    F2 = drift + saw * np.where(x < 20 * P, 1.0, 2.0)
+    lo, hi = an.sigma_F_halves(x, F2)
+    assert lo == pytest.approx(A / np.sqrt(12), rel=0.02) and hi == pytest.approx(2 * A / np.sqrt(12), rel=0.02)
+    assert lo < an.sigma_F(an.drag_force(x, F2)) < hi
+    a, b = an.sigma_F_halves(x, F)
+    assert a == pytest.approx(b, rel=0.02)
+    with pytest.raises(an.AnalysisError, match="too short"):
+        an.sigma_F_halves(x[:12], F[:12])

@@ -256,9 +256,8 @@ def half_window_sigma(row):
     x, F = _second_half(row)
     if x.size < 2 * analysis.MIN_SAMPLES:
         return ()
-    mid = 0.5 * (x[0] + x[-1])
     try:
-        return tuple(analysis.sigma_F(analysis.drag_force(x[k], F[k])) for k in (x <= mid, x >= mid))
+        return analysis.sigma_F_halves(x, F)
     except analysis.AnalysisError:
         return ()
 

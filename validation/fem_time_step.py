@@ -33,7 +33,7 @@ import numpy as np
 from csplow import load_scene
 
 import parallel  # validation/parallel.py, beside this script
-from fem_mesh_convergence import OSCILLATING, convergence, one, write_study
+from fem_mesh_convergence import OSCILLATING, convergence, half_window_sigma, one, write_study
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -67,7 +67,7 @@ def markdown(rows, conv, meta):
          "second half of the drag; K φ0 γ̇ Δt: the implicit dilatancy's factor (the rate is the law's divided by "
          "1 + this) at γ̇₉₉, the 99th percentile of γ̇ (the tip), and at the band's median γ̇ (points with "
          "γ̇ > 0.3 γ̇₉₉).", "",
-         "| case | Δt [d/v] | steps | ⟨F⟩ | σ_F | σ_F/⟨F⟩ | ΔL/d (crossings) | w/d | θ range (°) | dense share mean [min, max] "
+         "| case | Δt [d/v] | steps | ⟨F⟩ | σ_F (each half of the window) | σ_F/⟨F⟩ | ΔL/d (crossings) | w/d | θ range (°) | dense share mean [min, max] "
          "| K φ0 γ̇ Δt at γ̇₉₉, band median | ALG2 its | CPU s |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -80,7 +80,8 @@ def markdown(rows, conv, meta):
         x, th = np.asarray(r["x_d"]), np.asarray(r["theta_deg"], dtype=float)
         th = th[(x >= 0.5 * x[-1]) & np.isfinite(th)] if len(x) else th
         ds = r["dense_share"]
-        L.append(f"| {r['case']} | {r['dt']:g} | {r['steps']} | {r['F_mean']:.4f} | {_f(r['sigma_F'], '.4f')} | "
+        L.append(f"| {r['case']} | {r['dt']:g} | {r['steps']} | {r['F_mean']:.4f} | {_f(r['sigma_F'], '.4f')} "
+                 f"({', '.join(f'{v:.4f}' for v in half_window_sigma(r)) or '—'}) | "
                  f"{_f(None if sF is None else 100 * sF / r['F_mean'], '.2f')} % | {dl} | {_f(r.get('band_width'), '.3f')} | "
                  f"{th.min():.1f}–{th.max():.1f} | {ds[0]:.3f} [{ds[1]:.3f}, {ds[2]:.3f}] | "
                  f"{_f(r.get('implicit_factor'), '.2f')}, {_f(r.get('implicit_factor_band'), '.2f')} | {r.get('iterations', '—')} | {_f(r.get('cpu_s'), '.0f')} |")

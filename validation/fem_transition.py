@@ -294,8 +294,22 @@ def _f(v, fmt):
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
 
 
+def sigma_halves(r):
+    """σ_F [N] of each half of the analysis window (its sampling error, csplow.analysis.sigma_F_halves), from the
+    stored record (so that --replot gives it for studies run before it was measured); () where undefined."""
+    rec = r.get("record")
+    if not rec:
+        return ()
+    x, F = np.asarray(rec["x_d"]), np.asarray(rec["F_N"])
+    w = x >= rec["window_d"] - 1e-9
+    try:
+        return analysis.sigma_F_halves(x[w], F[w])
+    except analysis.AnalysisError:
+        return ()
+
+
 def table(rows):
-    head = ("| φ0 | φ0−φc | v [cm/s] | plate | F_D [N] | F_D/ρgWd² | σ_F [N] | σ_F/ρgWd² "
+    head = ("| φ0 | φ0−φc | v [cm/s] | plate | F_D [N] | F_D/ρgWd² | σ_F [N] (each half of the window) | σ_F/ρgWd² "
             "| ΔL/d (crossings; period CV) | renewals: n, spacing/d, jump/d; collapses | θ mean [range] (°) "
             "| r(θ, F) | stationary fraction η / η̃ | u_η/v: median; co-moving / pivot-like share "
             "| wall / CPU s, steps, ALG2 its |")
@@ -307,8 +321,8 @@ def table(rows):
             lines.append(lead + f" failed after {r['steps_done']} steps: {r['error'][:120]} |" + " |" * 10)
             continue
         lines.append(
-            lead + f" {r['mean_force_N']:.4g} | {r['mean_force_over_rho_g_W_d2']:.3f} | {r['sigma_F_N']:.3g} | "
-            f"{r['sigma_F_over_rho_g_W_d2']:.4f} | {_f(r['delta_L_over_d'], '.2f')} ({r['n_positive_crossings']}; "
+            lead + f" {r['mean_force_N']:.4g} | {r['mean_force_over_rho_g_W_d2']:.3f} | {r['sigma_F_N']:.3g} "
+            f"({', '.join(f'{v:.3g}' for v in sigma_halves(r)) or '—'}) | {r['sigma_F_over_rho_g_W_d2']:.4f} | {_f(r['delta_L_over_d'], '.2f')} ({r['n_positive_crossings']}; "
             f"{_f(r['period_cv'], '.2f')}) | {r['renewals']}, {_f(r['renewal_spacing_d'], '.2f')}, "
             f"{_f(r['renewal_jump_d'], '.2f')}; {r['collapses']} | {r['theta_mean_deg']:.1f} "
             f"[{r['theta_range_deg'][0]:.1f}, {r['theta_range_deg'][1]:.1f}] | {_f(r['theta_F_correlation'], '+.2f')} | "
