@@ -154,6 +154,31 @@ def positive_crossings(x, F_D, hysteresis: float = 0.0) -> np.ndarray:
     return np.asarray(out)
 
 
+def force_drops(x, F, min_drop: float) -> tuple[np.ndarray, np.ndarray]:
+    """The force drops of a record: each maximal run of steps over which F falls, kept where it falls by
+    at least ``min_drop`` in all. Returns the plate displacements where the drops begin and their sizes.
+
+    The events of a stick-slip record (a band cut and abandoned) are its drops; between them F rises or
+    creeps. A record sampled too coarsely to resolve a drop sees it as one step, which still counts.
+
+    >>> x = np.linspace(0.0, 4.0, 400, endpoint=False)
+    >>> xs, size = force_drops(x, 2.0 + 0.5 * np.mod(x, 1.0), 0.1)       # a sawtooth: drops of 0.5 at x = 1, 2, 3
+    >>> [round(float(v), 2) for v in xs], [round(float(v), 3) for v in size]
+    ([0.99, 1.99, 2.99], [0.495, 0.495, 0.495])
+    """
+    if not min_drop > 0:
+        raise AnalysisError(f"min_drop must be a positive force, got {min_drop}")
+    x = _displacement(x)
+    F = _as_record("F", F, x.size)
+    falling = np.diff(F) < 0
+    # runs of consecutive falling steps: [start, end) in step indices
+    edges = np.diff(np.concatenate(([0], falling.astype(np.int8), [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    size = F[starts] - F[ends]
+    keep = size >= min_drop
+    return x[starts[keep]], size[keep]
+
+
 def oscillation_length(x, F_D, hysteresis: float = 0.0) -> tuple[float | None, int]:
     """(ΔL, number of crossings): mean displacement between positive-slope zero crossings.
 

@@ -135,3 +135,21 @@ def test_sigma_F_halves_brackets_a_changing_amplitude():
     assert a == pytest.approx(b, rel=0.02)
     with pytest.raises(an.AnalysisError, match="too short"):
         an.sigma_F_halves(x[:12], F[:12])
+
+
+def test_force_drops_are_the_sawtooths_teeth():
+    """The sawtooth falls by A (less one sample's rise) once per period: 10 drops at the period's ends, of
+    size A (1 - 1/samples per period) to round-off; a small noise does not add drops of the requested size,
+    and a threshold above A finds none."""
+    x, F, drift = sawtooth_record()
+    saw = F - drift + 1.0
+    xs, size = an.force_drops(x, saw, 0.5 * A)
+    per = (x.size - 1) / 10
+    assert xs.size == 10
+    assert np.diff(xs) == pytest.approx(np.full(9, P), abs=2 * (x[1] - x[0]))
+    assert size == pytest.approx(np.full(10, A * (1 - 1 / per)), rel=1e-9)
+    noisy = saw + 0.01 * A * np.random.default_rng(3).standard_normal(x.size)
+    assert an.force_drops(x, noisy, 0.5 * A)[0].size == 10
+    assert an.force_drops(x, saw, 1.5 * A)[0].size == 0
+    with pytest.raises(an.AnalysisError, match="min_drop"):
+        an.force_drops(x, saw, 0.0)

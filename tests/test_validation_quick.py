@@ -13,6 +13,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
 
@@ -95,3 +97,24 @@ def test_fem_time_step_quick_measures_the_implicit_dilatancy_factor():
         assert math.isfinite(r["F_mean"]) and math.isfinite(r["band_width"]), r["dt"]
     ratio = runs[0.2]["implicit_factor_band"] / runs[0.1]["implicit_factor_band"]
     assert 1.8 < ratio < 2.2, ratio
+
+
+def test_fem_rate_terms_quick_times_the_events_of_two_laws():
+    """The scene's law and a = 0 on the coarse level: both complete with a finite force, the rate
+    strengthening reported for each is the analytic (μ_2 − μ_s)/I_0 + K a (1.81 and 0.93 for paper-bulk,
+    to 1e-12), and every drop listed is at least the threshold and lies within the record."""
+    start = time.time()
+    run_script("validation/fem_rate_terms.py", "--quick")
+    doc = fresh_json(FIG / "fem_rate_terms_quick.json", start)
+    runs = {r["variant"]: r for r in doc["runs"]}
+    assert sorted(runs) == ["a0", "scene"]
+    m = {"mu_s": 0.545, "mu_2": 0.805, "I0": 0.279, "K": 4.38, "a": 0.2}  # csplow/scenes/paper-bulk.toml
+    slope = (m["mu_2"] - m["mu_s"]) / m["I0"]
+    assert runs["scene"]["rate_sensitivity"] == pytest.approx([slope + m["K"] * m["a"], m["a"]], abs=1e-12)
+    assert runs["a0"]["rate_sensitivity"] == pytest.approx([slope, 0.0], abs=1e-12)
+    for r in runs.values():
+        assert r["complete"] and math.isfinite(r["F_mean"]), r["variant"]
+        e = r["events"]
+        assert all(s >= doc["meta"]["drop"] for s in e["drops_size"])
+        assert all(0.0 <= x <= r["travel_d"] for x in e["drops_x"])
+        assert e["quiet_d"] <= r["travel_d"] + 1e-9

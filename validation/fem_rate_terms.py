@@ -1,0 +1,240 @@
+"""What the local law's force events need: the plow with the law's rate terms changed one at a time.
+
+The local law is μ_eff = μ(I) + K (φ − φ_eq(I)) with φ_eq(I) = φc − a I, and tan ψ = K (φ − φ_eq(I)).
+Its rate terms are μ(I) − μ_s (slope (μ_2 − μ_s)/I_0 at small I), the rate strengthening K a I in μ_eff
+and the over-dilation a I in tan ψ (a band sheared at I is driven to φc − a I, looser than critical).
+``fem.rate_terms`` keeps one of the last two without the other. Each variant is the φ0 = 0.62 run of the
+joint refinement (paper-bulk, local law, fixed top, h = 0.07 d, Δt = h/4, 8 d). Measured per run, over the
+whole record (the events are timed, not only sized): the force drops of at least ``DROP`` ρgWd²
+(csplow.analysis.force_drops), the longest interval without one (the quiet phase; "≥" where it runs to
+the end of the record), where the events resume after it, and their size and spacing from there on; and
+σ_F, ΔL over the second half as in fem_mesh_convergence.py. See docs/localisation.md "What the local law's
+events need".
+
+    nice python validation/fem_rate_terms.py [--quick] [--variants scene a0 ...] [--jobs 2]
+           [--reuse] [--replot]
+
+--reuse takes each variant's run from the fem_mesh_convergence study json that holds it (the tag in
+VARIANTS; its settings are checked against this study's), so that the table and figure need no new run.
+Writes docs/figures/fem_rate_terms.{json,md,png} (--quick: fem_rate_terms_quick.*, two variants at
+h = 0.14 d, 16 steps).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from csplow import analysis, load_scene
+from csplow.fem.law import RATE_TERMS
+
+import parallel  # validation/parallel.py, beside this script
+from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates
+
+ROOT = Path(__file__).resolve().parents[1]
+FIG = ROOT / "docs" / "figures"
+DROP = 0.1  # ρgWd²: the resumed events fall by 0.23-0.39, the quiet phase's wander by < 0.05
+
+#: name: (label, scene overrides, drag in d, tag of the fem_mesh_convergence study that holds the run)
+VARIANTS = {
+    "scene": ("the scene's law (a = 0.2)", {}, 8, "events-dt"),
+    "a0.4": ("a doubled (0.4)", {"material.phi_eq_slope": 0.4}, 8, "events-dt-a0.4"),
+    "a0.1": ("a halved (0.1)", {"material.phi_eq_slope": 0.1}, 8, "events-dt-a0.1"),
+    "friction": ("K a I in μ_eff only (no over-dilation)", {"fem.rate_terms": "friction"}, 8,
+                 "events-dt-rate-friction"),
+    "dilatancy": ("over-dilation a I only (no K a I)", {"fem.rate_terms": "dilatancy"}, 8,
+                  "events-dt-rate-dilatancy"),
+    "dilatancy-a0.02": ("over-dilation only, a = 0.02", {"fem.rate_terms": "dilatancy",
+                                                         "material.phi_eq_slope": 0.02}, 8,
+                        "events-dt-rate-dilatancy-a0.02"),
+    "a0-I0half": ("a = 0, μ(I)'s slope doubled (I_0/2)", {"material.phi_eq_slope": 0.0, "material.I0": 0.1395}, 8,
+                  "events-dt-a0-I0half"),
+    "a0": ("a = 0 (μ(I) only)", {"material.phi_eq_slope": 0.0}, 8, "events-dt-a0"),
+    "a0-16d": ("a = 0, 16 d", {"material.phi_eq_slope": 0.0, "bed.length": 1.5}, 16, "events-dt-a0-16d"),
+    "rate-free": ("a = 0, I_0 × 1000 (no rate term)", {"material.phi_eq_slope": 0.0, "material.I0": 279.0}, 8,
+                  "events-dt-rate-free"),
+}
+PHI0, H, DT_PER_H = 0.62, 0.07, 0.25
+
+
+def rate_sensitivity(overrides):
+    """(dμ_eff/dI at I → 0 for fixed φ, the slope a of φ_eq(I) in tan ψ) of a variant's law."""
+    sc = load_scene("paper-bulk").with_values({"model": "fem", **overrides})
+    m = sc.material
+    in_mu, in_psi = RATE_TERMS[sc.fem.rate_terms]
+    return ((m.mu_2 - m.mu_s) / m.I0 + (m.dilatancy_K * m.phi_eq_slope if in_mu else 0.0),
+            m.phi_eq_slope if in_psi else 0.0)
+
+
+def events(row):
+    """The drops of the whole record and what the quiet phase and the resumed events are (see the module doc)."""
+    x, F = np.asarray(row["x_d"]), np.asarray(row["F"])
+    xs, size = analysis.force_drops(x, F, DROP)
+    out = {"drops_x": xs.tolist(), "drops_size": size.tolist(), "n_drops": int(xs.size)}
+    # the quiet phase: the longest gap between drops, or from the last drop to the end (then a lower bound)
+    gaps = np.diff(np.concatenate((xs, [x[-1]]))) if xs.size else np.array([x[-1] - x[0]])
+    k = int(np.argmax(gaps))
+    out["quiet_from_d"] = float(xs[k]) if xs.size else float(x[0])
+    out["quiet_d"] = float(gaps[k])
+    out["quiet_open"] = bool(k == gaps.size - 1)  # runs to the end of the record: no event after it
+    after = xs[k + 1:] if xs.size else xs
+    out["resume_d"] = float(after[0]) if after.size else None
+    out["after_n"] = int(after.size)
+    out["after_size"] = float(size[k + 1:].mean()) if after.size else None
+    out["after_spacing_d"] = float(np.diff(after).mean()) if after.size >= 2 else None
+    return out
+
+
+def run_variant(name, h, distance_scale, max_steps, initial_outer):
+    label, overrides, distance, _ = VARIANTS[name]
+    row = one("paper-bulk", PHI0, h, "local", 0.0, distance * distance_scale, DT_PER_H * h, max_steps,
+              initial_outer, "fixed", overrides)
+    row["variant"] = name
+    return row
+
+
+def reused(name):
+    """The variant's run from its fem_mesh_convergence study, after checking that it was run as this study runs."""
+    _, overrides, distance, tag = VARIANTS[name]
+    path = FIG / f"fem_mesh_convergence_{tag}.json"
+    if not path.exists():
+        raise SystemExit(f"--reuse: {path.name} is missing; run the variant without --reuse")
+    doc = json.loads(path.read_text())
+    m = doc["meta"]
+    want = {"scene": "paper-bulk", "top": "fixed", "distance_d": float(distance), "dt_per_h": DT_PER_H,
+            "overrides": {k: float(v) if isinstance(v, (int, float)) else v for k, v in overrides.items()}}
+    got = {k: m.get(k) for k in want}
+    if got != want:
+        raise SystemExit(f"--reuse: {path.name} was run with {got}, this study needs {want}")
+    rows = [r for r in doc["runs"] if r["phi0"] == PHI0 and r["h"] == H and r["law"] == "local" and r["complete"]]
+    if not rows:
+        raise SystemExit(f"--reuse: {path.name} has no complete local run at φ0 = {PHI0}, h = {H}")
+    return {**rows[0], "variant": name, "reused_from": f"{path.name} ({m.get('command')})"}
+
+
+def _f(v, fmt):
+    return "—" if v is None else format(v, fmt)
+
+
+def markdown(rows, meta):
+    L = [f"FEM plow with the law's rate terms changed one at a time ({meta['mode']} mode, `{meta['command']}`): "
+         f"paper-bulk, local law, φ0 = {PHI0}, h = {meta['h']:g} d, Δt = {DT_PER_H:g} h, fixed top. Drops: falls of "
+         f"the force by ≥ {DROP:g} ρgWd² over the whole record; quiet phase: the longest interval without one "
+         "(≥: it runs to the end of the record); σ_F (each half) and ΔL over the second half of the drag. Forces in "
+         "ρgWd², lengths in d; dμ/dI: the law's rate strengthening at I → 0, a_ψ: the slope of φ_eq(I) in tan ψ.", "",
+         "| variant | dμ/dI | a_ψ | drops at x/d (size) | quiet phase from, length | events resume at | after it: n, "
+         "mean drop, mean spacing | ⟨F⟩ | σ_F (halves) | ΔL | CPU s |",
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        e, (dmu, a_psi) = r["events"], r["rate_sensitivity"]
+        drops = ", ".join(f"{x:.2f} ({s:.2f})" for x, s in zip(e["drops_x"], e["drops_size"])) or "none"
+        quiet = f"{e['quiet_from_d']:.2f}, {'≥ ' if e['quiet_open'] else ''}{e['quiet_d']:.2f}"
+        dl = (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in event_spacings(r))})" if oscillates(r)
+              else f"steady ({r['n_crossings']} crossings)")
+        L.append(f"| {VARIANTS[r['variant']][0]} | {dmu:.2f} | {a_psi:g} | {drops} | {quiet} | "
+                 f"{_f(e['resume_d'], '.2f')} | {e['after_n']}, {_f(e['after_size'], '.2f')}, "
+                 f"{_f(e['after_spacing_d'], '.2f')} | {r['F_mean']:.3f} | {r['sigma_F']:.3f} "
+                 f"({', '.join(f'{v:.3f}' for v in half_window_sigma(r)) or '—'}) | {dl} | {r['cpu_s']:.0f} |")
+    if any("reused_from" in r for r in rows):
+        L += ["", "Runs taken from the fem_mesh_convergence studies (--reuse):", ""]
+        L += [f"- {r['variant']}: {r['reused_from']}" for r in rows if "reused_from" in r]
+    return "\n".join(L) + "\n"
+
+
+def figure(rows, meta, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(13, 5.6), gridspec_kw={"width_ratios": [2.2, 1]})
+    a = ax[0]
+    step = 0.6
+    for k, r in enumerate(rows):
+        x, F = np.asarray(r["x_d"]), np.asarray(r["F"])
+        off = -step * k
+        a.plot(x, F - F.mean() + off, color=f"C{k % 10}", lw=1.0)
+        e = r["events"]
+        a.plot(e["drops_x"], np.interp(e["drops_x"], x, F) - F.mean() + off, "v", color=f"C{k % 10}", ms=4)
+        a.text(x[-1] + 0.1, off, VARIANTS[r["variant"]][0], fontsize=7, va="center")
+    a.set_xlim(right=max(np.asarray(r["x_d"])[-1] for r in rows) * 1.55)
+    a.set_yticks([])
+    a.set_xlabel("plate travel x / d")
+    a.set_ylabel(f"F_x − ⟨F_x⟩, offset by {step:g} ρgWd² per run")
+    a.set_title(f"(a) force records (▼: drops ≥ {DROP:g} ρgWd²)")
+    a = ax[1]
+    for k, r in enumerate(rows):
+        e, (dmu, a_psi) = r["events"], r["rate_sensitivity"]
+        q = e["quiet_d"]
+        a.plot(dmu, q, "^" if e["quiet_open"] else "o", color=f"C{k % 10}", ms=8 if a_psi > 0 else 7,
+               mfc="none" if a_psi == 0 else f"C{k % 10}")
+        a.annotate(r["variant"], (dmu, q), textcoords="offset points", xytext=(6, 3 - 9 * (k % 2)), fontsize=7)
+    a.set_xlabel("rate strengthening dμ_eff/dI at I → 0")
+    a.set_ylabel("quiet phase: longest interval without a drop (d)")
+    a.set_title("(b) how long the band erodes steadily\n(filled: over-dilation a_ψ > 0; ▲: no event after it)")
+    fig.suptitle(f"FEM plow, local law, φ0 = {PHI0}, h = {meta['h']:g} d, Δt = h/4: the rate terms set when the "
+                 "events come, not what they are")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def write(stem, meta, rows, with_figure=True):
+    FIG.mkdir(parents=True, exist_ok=True)
+    (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "runs": rows}, indent=1, default=lambda o: None))
+    md = markdown(rows, meta)
+    (FIG / f"{stem}.md").write_text(md)
+    print(md)
+    if with_figure:
+        figure(rows, meta, FIG / f"{stem}.png")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="the scene's law and a = 0 at h = 0.14 d, 16 steps each")
+    ap.add_argument("--variants", nargs="+", choices=tuple(VARIANTS), default=None)
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
+    ap.add_argument("--reuse", action="store_true", help="take the runs from the fem_mesh_convergence study jsons")
+    ap.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
+    a = ap.parse_args(argv)
+    if a.jobs < 1:
+        ap.error(f"--jobs must be >= 1, got {a.jobs}")
+    if a.quick and a.reuse:
+        ap.error("--reuse takes the full runs; it does not go with --quick")
+    stem = "fem_rate_terms" + ("_quick" if a.quick else "")
+    if a.replot:
+        if not (FIG / f"{stem}.json").exists():
+            ap.error(f"--replot: no {stem}.json in {FIG}; run the study first")
+        old = json.loads((FIG / f"{stem}.json").read_text())
+        write(stem, old["meta"], old["runs"])
+        return
+    names = a.variants or (["scene", "a0"] if a.quick else list(VARIANTS))
+    h = 0.14 if a.quick else H
+    max_steps, initial_outer = (16, 4) if a.quick else (0, None)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                            text=True).stdout.strip()
+    cmd = "python validation/fem_rate_terms.py" + (" --quick" if a.quick else "") + (
+        f" --variants {' '.join(names)}" if a.variants else "") + (" --reuse" if a.reuse else "")
+    meta = {"mode": "quick" if a.quick else "default", "command": cmd, "h": h, "phi0": PHI0, "dt_per_h": DT_PER_H,
+            "drop": DROP, "commit": commit, "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
+    if a.reuse:
+        rows = [reused(n) for n in names]
+    else:
+        args = [(n, h, 1.0, max_steps, initial_outer) for n in names]
+        rows = [r for _, r in parallel.completed(run_variant, args, a.jobs)]
+        rows.sort(key=lambda r: names.index(r["variant"]))
+    for r in rows:
+        if not r["complete"]:
+            raise SystemExit(f"{r['variant']}: the run failed: {r['error']}")
+        r["events"] = events(r)
+        r["rate_sensitivity"] = rate_sensitivity(VARIANTS[r["variant"]][1])
+    write(stem, meta, rows)
+
+
+if __name__ == "__main__":
+    main()
