@@ -4,8 +4,8 @@ The local law is μ_eff = μ(I) + K (φ − φ_eq(I)) with φ_eq(I) = φc − a 
 Its rate terms are μ(I) − μ_s (slope (μ_2 − μ_s)/I_0 at small I), the rate strengthening K a I in μ_eff
 and the over-dilation a I in tan ψ (a band sheared at I is driven to φc − a I, looser than critical).
 ``fem.rate_terms`` keeps one of the last two without the other. Each variant is the φ0 = 0.62 run of the
-joint refinement (paper-bulk, local law, fixed top, h = 0.07 d, Δt = h/4, 8 d). Measured per run, over the
-whole record (the events are timed, not only sized): the force drops of at least ``DROP`` ρgWd²
+joint refinement (paper-bulk, local law, fixed top, h = 0.07 d, Δt = h/4, 8 d); a = 0 also over 16 d, at
+h = 0.05 d and at φ0 = 0.63. Measured per run, over the whole record (the events are timed, not only sized): the force drops of at least ``DROP`` ρgWd²
 (csplow.analysis.force_drops), the longest interval without one (the quiet phase; "≥" where it runs to
 the end of the record), where the events resume after it, and their size and spacing from there on; and
 σ_F, ΔL over the second half as in fem_mesh_convergence.py. See docs/localisation.md "What the local law's
@@ -27,6 +27,7 @@ import json
 import subprocess
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -40,26 +41,44 @@ ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
 DROP = 0.1  # ρgWd²: the resumed events fall by 0.23-0.39, the quiet phase's wander by < 0.05
 
-#: name: (label, scene overrides, drag in d, tag of the fem_mesh_convergence study that holds the run)
+class Variant(NamedTuple):
+    label: str
+    overrides: dict       # scene values
+    tag: str              # the fem_mesh_convergence study that holds the run (--reuse)
+    distance: float = 8.0  # drag in d
+    phi0: float = 0.62
+    h: float = 0.07
+
+
+A0 = {"material.phi_eq_slope": 0.0}
+RATE_FREE = {**A0, "material.I0": 279.0}  # μ(I) − μ_s a thousandth: no rate term left
 VARIANTS = {
-    "scene": ("the scene's law (a = 0.2)", {}, 8, "events-dt"),
-    "a0.4": ("a doubled (0.4)", {"material.phi_eq_slope": 0.4}, 8, "events-dt-a0.4"),
-    "a0.1": ("a halved (0.1)", {"material.phi_eq_slope": 0.1}, 8, "events-dt-a0.1"),
-    "friction": ("K a I in μ_eff only (no over-dilation)", {"fem.rate_terms": "friction"}, 8,
-                 "events-dt-rate-friction"),
-    "dilatancy": ("over-dilation a I only (no K a I)", {"fem.rate_terms": "dilatancy"}, 8,
-                  "events-dt-rate-dilatancy"),
-    "dilatancy-a0.02": ("over-dilation only, a = 0.02", {"fem.rate_terms": "dilatancy",
-                                                         "material.phi_eq_slope": 0.02}, 8,
-                        "events-dt-rate-dilatancy-a0.02"),
-    "a0-I0half": ("a = 0, μ(I)'s slope doubled (I_0/2)", {"material.phi_eq_slope": 0.0, "material.I0": 0.1395}, 8,
-                  "events-dt-a0-I0half"),
-    "a0": ("a = 0 (μ(I) only)", {"material.phi_eq_slope": 0.0}, 8, "events-dt-a0"),
-    "a0-16d": ("a = 0, 16 d", {"material.phi_eq_slope": 0.0, "bed.length": 1.5}, 16, "events-dt-a0-16d"),
-    "rate-free": ("a = 0, I_0 × 1000 (no rate term)", {"material.phi_eq_slope": 0.0, "material.I0": 279.0}, 8,
-                  "events-dt-rate-free"),
+    "scene": Variant("the scene's law (a = 0.2)", {}, "events-dt"),
+    "a0.4": Variant("a doubled (0.4)", {"material.phi_eq_slope": 0.4}, "events-dt-a0.4"),
+    "a0.1": Variant("a halved (0.1)", {"material.phi_eq_slope": 0.1}, "events-dt-a0.1"),
+    "friction": Variant("K a I in μ_eff only (no over-dilation)", {"fem.rate_terms": "friction"},
+                        "events-dt-rate-friction"),
+    "dilatancy": Variant("over-dilation a I only (no K a I)", {"fem.rate_terms": "dilatancy"},
+                         "events-dt-rate-dilatancy"),
+    "dilatancy-a0.02": Variant("over-dilation only, a = 0.02",
+                               {"fem.rate_terms": "dilatancy", "material.phi_eq_slope": 0.02},
+                               "events-dt-rate-dilatancy-a0.02"),
+    "a0-I0half": Variant("a = 0, μ(I)'s slope doubled (I_0/2)", {**A0, "material.I0": 0.1395}, "events-dt-a0-I0half"),
+    "a0": Variant("a = 0 (μ(I) only)", A0, "events-dt-a0"),
+    "a0-16d": Variant("a = 0, 16 d", {**A0, "bed.length": 1.5}, "events-dt-a0-16d", distance=16.0),
+    "a0-h0.05": Variant("a = 0, h = 0.05 d", A0, "events-dt-a0-h0.05", h=0.05),
+    "rate-free": Variant("a = 0, I_0 × 1000 (no rate term)", RATE_FREE, "events-dt-rate-free"),
+    "scene-0.63": Variant("the scene's law, φ0 = 0.63", {}, "events-dt", phi0=0.63),
+    "a0-0.63": Variant("a = 0, φ0 = 0.63", A0, "events-dt-a0-0.63", phi0=0.63),
+    # the law with no rate term at φ0 = 0.63 on the four levels of the joint refinement: do its events converge?
+    **{f"rate-free-0.63-h{h:g}": Variant(f"no rate term, φ0 = 0.63, h = {h:g} d", RATE_FREE,
+                                         "events-dt-rate-free-0.63-levels", phi0=0.63, h=h) for h in (0.14, 0.1)},
+    "rate-free-0.63": Variant("no rate term, φ0 = 0.63", RATE_FREE, "events-dt-rate-free-0.63", phi0=0.63),
+    "rate-free-0.63-h0.05": Variant("no rate term, φ0 = 0.63, h = 0.05 d", RATE_FREE,
+                                    "events-dt-rate-free-0.63-levels", phi0=0.63, h=0.05),
 }
-PHI0, H, DT_PER_H = 0.62, 0.07, 0.25
+DT_PER_H = 0.25
+DENSE = (0.62, 0.63)  # the φ0 of the joint refinement whose events the variants are read against
 
 
 def rate_sensitivity(overrides):
@@ -90,31 +109,47 @@ def events(row):
     return out
 
 
-def run_variant(name, h, distance_scale, max_steps, initial_outer):
-    label, overrides, distance, _ = VARIANTS[name]
-    row = one("paper-bulk", PHI0, h, "local", 0.0, distance * distance_scale, DT_PER_H * h, max_steps,
-              initial_outer, "fixed", overrides)
+def run_variant(name, quick):
+    v = VARIANTS[name]
+    h = 0.14 if quick else v.h
+    max_steps, initial_outer = (16, 4) if quick else (0, None)
+    row = one("paper-bulk", v.phi0, h, "local", 0.0, v.distance, DT_PER_H * h, max_steps, initial_outer, "fixed",
+              v.overrides)
     row["variant"] = name
     return row
 
 
 def reused(name):
     """The variant's run from its fem_mesh_convergence study, after checking that it was run as this study runs."""
-    _, overrides, distance, tag = VARIANTS[name]
-    path = FIG / f"fem_mesh_convergence_{tag}.json"
+    v = VARIANTS[name]
+    path = FIG / f"fem_mesh_convergence_{v.tag}.json"
     if not path.exists():
         raise SystemExit(f"--reuse: {path.name} is missing; run the variant without --reuse")
     doc = json.loads(path.read_text())
     m = doc["meta"]
-    want = {"scene": "paper-bulk", "top": "fixed", "distance_d": float(distance), "dt_per_h": DT_PER_H,
-            "overrides": {k: float(v) if isinstance(v, (int, float)) else v for k, v in overrides.items()}}
+    want = {"scene": "paper-bulk", "top": "fixed", "distance_d": v.distance, "dt_per_h": DT_PER_H,
+            "overrides": {k: float(x) if isinstance(x, (int, float)) else x for k, x in v.overrides.items()}}
     got = {k: m.get(k) for k in want}
     if got != want:
         raise SystemExit(f"--reuse: {path.name} was run with {got}, this study needs {want}")
-    rows = [r for r in doc["runs"] if r["phi0"] == PHI0 and r["h"] == H and r["law"] == "local" and r["complete"]]
+    rows = [r for r in doc["runs"] if r["phi0"] == v.phi0 and r["h"] == v.h and r["law"] == "local" and r["complete"]]
     if not rows:
-        raise SystemExit(f"--reuse: {path.name} has no complete local run at φ0 = {PHI0}, h = {H}")
+        raise SystemExit(f"--reuse: {path.name} has no complete local run at φ0 = {v.phi0}, h = {v.h}")
     return {**rows[0], "variant": name, "reused_from": f"{path.name} ({m.get('command')})"}
+
+
+def intermittency():
+    """The scene's law on every level of the joint-refinement study at the two dense φ0 (its json, when
+    present): the drops and the longest interval without one per run, i.e. how long its own quiet phases
+    are, against which a variant's single quiet phase is read."""
+    out = []
+    for tag in ("events-dt", "events-dt-16d", "events-dt-16d-0.63"):
+        path = FIG / f"fem_mesh_convergence_{tag}.json"
+        if path.exists():
+            doc = json.loads(path.read_text())
+            out += [{"phi0": r["phi0"], "h": r["h"], "distance_d": doc["meta"]["distance_d"], **events(r)}
+                    for r in doc["runs"] if r["complete"] and r["phi0"] in DENSE]
+    return out
 
 
 def _f(v, fmt):
@@ -123,7 +158,7 @@ def _f(v, fmt):
 
 def markdown(rows, meta):
     L = [f"FEM plow with the law's rate terms changed one at a time ({meta['mode']} mode, `{meta['command']}`): "
-         f"paper-bulk, local law, φ0 = {PHI0}, h = {meta['h']:g} d, Δt = {DT_PER_H:g} h, fixed top. Drops: falls of "
+         f"paper-bulk, local law, φ0 = 0.62 and h = {meta['h']} d where not given, Δt = {DT_PER_H:g} h, fixed top. Drops: falls of "
          f"the force by ≥ {DROP:g} ρgWd² over the whole record; quiet phase: the longest interval without one "
          "(≥: it runs to the end of the record); σ_F (each half) and ΔL over the second half of the drag. Forces in "
          "ρgWd², lengths in d; dμ/dI: the law's rate strengthening at I → 0, a_ψ: the slope of φ_eq(I) in tan ψ.", "",
@@ -136,10 +171,18 @@ def markdown(rows, meta):
         quiet = f"{e['quiet_from_d']:.2f}, {'≥ ' if e['quiet_open'] else ''}{e['quiet_d']:.2f}"
         dl = (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in event_spacings(r))})" if oscillates(r)
               else f"steady ({r['n_crossings']} crossings)")
-        L.append(f"| {VARIANTS[r['variant']][0]} | {dmu:.2f} | {a_psi:g} | {drops} | {quiet} | "
+        L.append(f"| {VARIANTS[r['variant']].label} | {dmu:.2f} | {a_psi:g} | {drops} | {quiet} | "
                  f"{_f(e['resume_d'], '.2f')} | {e['after_n']}, {_f(e['after_size'], '.2f')}, "
                  f"{_f(e['after_spacing_d'], '.2f')} | {r['F_mean']:.3f} | {r['sigma_F']:.3f} "
                  f"({', '.join(f'{v:.3f}' for v in half_window_sigma(r)) or '—'}) | {dl} | {r['cpu_s']:.0f} |")
+    if meta.get("intermittency"):
+        L += ["", "The scene's law on the four levels of the joint refinement and its 16 d drags "
+              "(fem_mesh_convergence_events-dt.json, _events-dt-16d.json, _events-dt-16d-0.63.json): "
+              "its own quiet phases, the spread against which one variant's quiet phase is read:", "",
+              "| φ0 | h/d | drag/d | drops at x/d | longest interval without a drop: from, length |", "|---|---|---|---|---|"]
+        for e in meta["intermittency"]:
+            L.append(f"| {e['phi0']:g} | {e['h']:g} | {e['distance_d']:g} | {', '.join(f'{x:.2f}' for x in e['drops_x']) or 'none'} | "
+                     f"{e['quiet_from_d']:.2f}, {'≥ ' if e['quiet_open'] else ''}{e['quiet_d']:.2f} |")
     if any("reused_from" in r for r in rows):
         L += ["", "Runs taken from the fem_mesh_convergence studies (--reuse):", ""]
         L += [f"- {r['variant']}: {r['reused_from']}" for r in rows if "reused_from" in r]
@@ -152,16 +195,16 @@ def figure(rows, meta, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 2, figsize=(13, 5.6), gridspec_kw={"width_ratios": [2.2, 1]})
+    fig, ax = plt.subplots(1, 2, figsize=(13, 10), gridspec_kw={"width_ratios": [2.2, 1]})
     a = ax[0]
-    step = 0.6
+    step = 0.75
     for k, r in enumerate(rows):
         x, F = np.asarray(r["x_d"]), np.asarray(r["F"])
         off = -step * k
         a.plot(x, F - F.mean() + off, color=f"C{k % 10}", lw=1.0)
         e = r["events"]
         a.plot(e["drops_x"], np.interp(e["drops_x"], x, F) - F.mean() + off, "v", color=f"C{k % 10}", ms=4)
-        a.text(x[-1] + 0.1, off, VARIANTS[r["variant"]][0], fontsize=7, va="center")
+        a.text(x[-1] + 0.1, off, VARIANTS[r["variant"]].label, fontsize=7, va="center")
     a.set_xlim(right=max(np.asarray(r["x_d"])[-1] for r in rows) * 1.55)
     a.set_yticks([])
     a.set_xlabel("plate travel x / d")
@@ -177,8 +220,8 @@ def figure(rows, meta, path):
     a.set_xlabel("rate strengthening dμ_eff/dI at I → 0")
     a.set_ylabel("quiet phase: longest interval without a drop (d)")
     a.set_title("(b) how long the band erodes steadily\n(filled: over-dilation a_ψ > 0; ▲: no event after it)")
-    fig.suptitle(f"FEM plow, local law, φ0 = {PHI0}, h = {meta['h']:g} d, Δt = h/4: the rate terms set when the "
-                 "events come, not what they are")
+    fig.suptitle(f"FEM plow, local law, φ0 = 0.62 and h = {meta['h']} d where not labelled, Δt = h/4: the rate terms decide "
+                 "whether and when the events come, not what they are")
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
@@ -214,25 +257,26 @@ def main(argv=None):
         write(stem, old["meta"], old["runs"])
         return
     names = a.variants or (["scene", "a0"] if a.quick else list(VARIANTS))
-    h = 0.14 if a.quick else H
-    max_steps, initial_outer = (16, 4) if a.quick else (0, None)
+    h = 0.14 if a.quick else VARIANTS["scene"].h
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True).stdout.strip()
     cmd = "python validation/fem_rate_terms.py" + (" --quick" if a.quick else "") + (
         f" --variants {' '.join(names)}" if a.variants else "") + (" --reuse" if a.reuse else "")
-    meta = {"mode": "quick" if a.quick else "default", "command": cmd, "h": h, "phi0": PHI0, "dt_per_h": DT_PER_H,
+    meta = {"mode": "quick" if a.quick else "default", "command": cmd, "h": h, "dt_per_h": DT_PER_H,
             "drop": DROP, "commit": commit, "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
     if a.reuse:
         rows = [reused(n) for n in names]
+        meta["intermittency"] = intermittency()
     else:
-        args = [(n, h, 1.0, max_steps, initial_outer) for n in names]
+        args = [(n, a.quick) for n in names]
         rows = [r for _, r in parallel.completed(run_variant, args, a.jobs)]
         rows.sort(key=lambda r: names.index(r["variant"]))
+    rows = [{k: v for k, v in r.items() if k not in ("profile", "w_steps", "theta_deg")} for r in rows]  # not used here
     for r in rows:
         if not r["complete"]:
             raise SystemExit(f"{r['variant']}: the run failed: {r['error']}")
         r["events"] = events(r)
-        r["rate_sensitivity"] = rate_sensitivity(VARIANTS[r["variant"]][1])
+        r["rate_sensitivity"] = rate_sensitivity(VARIANTS[r["variant"]].overrides)
     write(stem, meta, rows)
 
 
