@@ -222,7 +222,7 @@ def figure(rows, meta, path):
     a.set_ylabel("quiet phase: longest interval without a drop (d)")
     a.set_title("(b) how long the band erodes steadily\n(filled: over-dilation a_ψ > 0; ▲: no event after it)")
     fig.suptitle(f"FEM plow, local law, φ0 = 0.62 and h = {meta['h']} d where not labelled, Δt = h/4: the rate terms decide "
-                 "whether and when the events come, not what they are")
+                 "whether and when the events come at 0.62 on h = 0.07 d, not what they are")
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
