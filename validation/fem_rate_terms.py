@@ -67,6 +67,8 @@ VARIANTS = {
     "a0": Variant("a = 0 (μ(I) only)", A0, "events-dt-a0"),
     "a0-16d": Variant("a = 0, 16 d", {**A0, "bed.length": 1.5}, "events-dt-a0-16d", distance=16.0),
     "a0-h0.05": Variant("a = 0, h = 0.05 d", A0, "events-dt-a0-h0.05", h=0.05),
+    **{f"rate-free-h{h:g}": Variant(f"no rate term, h = {h:g} d", RATE_FREE, "events-dt-rate-free-coarse", h=h)
+       for h in (0.14, 0.1)},
     "rate-free": Variant("a = 0, I_0 × 1000 (no rate term)", RATE_FREE, "events-dt-rate-free"),
     "rate-free-h0.05": Variant("no rate term, h = 0.05 d", RATE_FREE, "events-dt-rate-free-h0.05", h=0.05),
     "scene-0.63": Variant("the scene's law, φ0 = 0.63", {}, "events-dt", phi0=0.63),
