@@ -510,9 +510,7 @@ def main(argv=None):
     stem = "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + (
         f"_{a.tag}" if a.tag else "") + ("_quick" if quick else "")
     if a.replot:
-        if not (FIG / f"{stem}.json").exists():
-            ap.error(f"--replot: no {stem}.json in {FIG}; run the study first")
-        old = json.loads((FIG / f"{stem}.json").read_text())
+        old = stored_study(ap, stem)
         write(stem, old["meta"], old["runs"], old["meta"]["phi0"], with_figure=not old["meta"].get("partial"))
         return
     kept, run_phis, run_laws = [], list(phis), list(laws)
@@ -635,6 +633,14 @@ def transition_figure(rows, meta, path):
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
+
+
+def stored_study(ap, stem):
+    """The json a study wrote under docs/figures (for --replot); an argparse error, exit code 2, if it has none."""
+    path = FIG / f"{stem}.json"
+    if not path.exists():
+        ap.error(f"--replot: no {stem}.json in {FIG}; run the study first")
+    return json.loads(path.read_text())
 
 
 def write_study(stem, meta, rows, conv, markdown, figure, with_figure=True):

@@ -35,7 +35,7 @@ from csplow import analysis, load_scene
 from csplow.fem.law import RATE_TERMS
 
 import parallel  # validation/parallel.py, beside this script
-from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates
+from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates, stored_study
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -254,9 +254,7 @@ def main(argv=None):
         ap.error("--reuse takes the full runs; it does not go with --quick")
     stem = "fem_rate_terms" + ("_quick" if a.quick else "")
     if a.replot:
-        if not (FIG / f"{stem}.json").exists():
-            ap.error(f"--replot: no {stem}.json in {FIG}; run the study first")
-        old = json.loads((FIG / f"{stem}.json").read_text())
+        old = stored_study(ap, stem)
         write(stem, old["meta"], old["runs"])
         return
     names = a.variants or (["scene", "a0"] if a.quick else list(VARIANTS))

@@ -33,7 +33,7 @@ import numpy as np
 from csplow import load_scene
 
 import parallel  # validation/parallel.py, beside this script
-from fem_mesh_convergence import OSCILLATING, convergence, half_window_sigma, one, write_study
+from fem_mesh_convergence import OSCILLATING, convergence, half_window_sigma, one, stored_study, write_study
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -161,9 +161,7 @@ def main(argv=None):
     quick = a.quick
     stem = "fem_time_step" + ("_quick" if quick else "")
     if a.replot:
-        if not (FIG / f"{stem}.json").exists():
-            ap.error(f"--replot: no {stem}.json in {FIG}; run the study first")
-        old = json.loads((FIG / f"{stem}.json").read_text())
+        old = stored_study(ap, stem)
         write(stem, old["meta"], old["runs"])
         return
     cases = a.cases or (["nonlocal-16"] if quick else list(CASES))
