@@ -124,11 +124,11 @@ class Fluidity:
         return np.maximum(gd / mu - self.g_min, 0.0)
 
     def residual(self, g, gd, p, phi):
-        """F(g) = K g + m c (g − g_loc) with μ = γ̇/(g + g_min); also returns μ, g_loc and c."""
+        """F(g) = K g + m c (g − g_loc) with μ = γ̇/(g + g_min); also returns (μ, c, g_loc)."""
         mu = gd / (g + self.g_min)
         gl = self.local(mu, p, phi)
         c = self.coupling(mu, phi)
-        return self.K @ g + self.m * c * (g - gl), mu, gl, c
+        return self.K @ g + self.m * c * (g - gl), (mu, c, gl)
 
     def solve_nodal(self, gd, p, phi, g0=None):
         """Newton with a backtracking line search on the nodal equations for given nodal γ̇, p, φ.
@@ -139,28 +139,47 @@ class Fluidity:
         g = self.local_guess(gd, p, phi) if g0 is None else g0.copy()
         Ae2 = (self.A * self.eps) ** 2
         mu_qs = self.threshold(phi)
-        F, mu, gl, c = self.residual(g, gd, p, phi)
-        for it in range(1, self.max_newton + 1):
-            nF = np.linalg.norm(F)
-            # relative to the size of the terms that balance (scale-free: g and g_loc may be tiny)
-            scale = np.linalg.norm(self.K @ g) + np.linalg.norm(self.m * c * g) + np.linalg.norm(self.m * c * gl)
-            if nF <= self.tol * scale + 1e-300:
-                break
+
+        def residual(g):
+            return self.residual(g, gd, p, phi)
+
+        def scale(g, aux):
+            _, c, gl = aux
+            return np.linalg.norm(self.K @ g) + np.linalg.norm(self.m * c * g) + np.linalg.norm(self.m * c * gl)
+
+        def jacobian(g, aux):
+            mu, c, gl = aux
             dmu = -gd / (g + self.g_min) ** 2
             _, dgl = self.local(mu, p, phi, derivative=True)
             diag = self.m * (c * (1.0 - dgl * dmu) + (g - gl) * np.sign(mu - mu_qs) / Ae2 * dmu)
-            dg = splu((self.K + sp.diags(diag)).tocsc()).solve(-F)
+            return self.K + sp.diags(diag)
+
+        return self._newton(g, residual, scale, jacobian)
+
+    def _lu_solve(self, J, b):
+        return splu(J.tocsc()).solve(b)
+
+    def _newton(self, g, residual, scale, jacobian):
+        """Newton on F(g) = 0 from ``g`` with g ≥ 0 kept by clipping and a backtracking line search;
+        ``residual(g)`` returns (F, aux), ``scale(g, aux)`` the size of the balancing terms (the test is
+        scale-free: g and g_loc may be tiny), ``jacobian(g, aux)`` dF/dg."""
+        F, aux = residual(g)
+        for it in range(1, self.max_newton + 1):
+            nF = np.linalg.norm(F)
+            if nF <= self.tol * scale(g, aux) + 1e-300:
+                break
+            dg = self._lu_solve(jacobian(g, aux), -F)
             lam = 1.0
             while True:
                 g_new = np.maximum(g + lam * dg, 0.0)
-                F_new, mu_n, gl_n, c_n = self.residual(g_new, gd, p, phi)
+                F_new, aux_new = residual(g_new)
                 if np.linalg.norm(F_new) < (1.0 - 1e-4 * lam) * nF:
                     break
                 lam *= 0.5
                 if lam < 1e-4:  # stalled on a kink at round-off level of the outer iteration: keep g
                     self.newton_iterations += it
                     return g
-            g, F, mu, gl, c = g_new, F_new, mu_n, gl_n, c_n
+            g, F, aux = g_new, F_new, aux_new
         self.newton_iterations += it
         return g
 
@@ -172,6 +191,10 @@ class Fluidity:
         self.g = self.solve_nodal(gd, p, phi, self.g)
         return self.to_quadrature(self.g)
 
+    def vertex_values(self, g):
+        """g at the mesh vertices (for the fields written for ParaView)."""
+        return g
+
     def viscosity(self, g_q, p_q):
         """η = p / (g + g_min) at the quadrature points."""
         return np.maximum(p_q, 0.0) / (g_q + self.g_min)
@@ -179,3 +202,140 @@ class Fluidity:
     def length(self, mu, phi):
         """ξ/d at given μ, φ (for reporting)."""
         return 1.0 / np.sqrt(np.maximum(self.coupling(mu, phi), 1e-300))
+
+
+class FluidityDG(Fluidity):
+    r"""The same fluidity problem with g discontinuous P1 (``fem.fluidity_element = "P1DG"``) and the
+    symmetric interior-penalty Laplacian, so that its ξ → 0 limit is the local law *element by element*.
+
+    The vertex fluidity of :class:`Fluidity` sees vertex averages of γ̇ and φ and is continuous, so where
+    ξ < h it still spreads a band over about three elements (docs/localisation.md, "The vertex
+    fluidity's own width"): it is a smoothed local law there, not the local law. Here g lives on each
+    element, the coupling is evaluated at the quadrature points of the flow (γ̇, p, φ as ALG2 has them)::
+
+        a_IP(g, v) + Σ_K ∫_K c(μ) (g − g_loc(μ, p, φ)) v = 0   for all v in P1-DG,   μ = γ̇/(g + g_min),
+        a_IP(g, v) = Σ_K ∫_K ∇g·∇v − Σ_F ∫_F ({∇g}·n [v] + {∇v}·n [g] − σ_F [g][v]),
+
+    with natural (no-flux) boundaries and σ = ``penalty`` |F|/min|K±| on each interior facet F. As c = 1/ξ² → ∞ the element's g is the
+    c-weighted projection of g_loc onto its own linear functions: no neighbour enters. Where ξ is resolved
+    it converges to the same solution as the vertex fluidity (second order in the strip test,
+    tests/fem/test_fluidity.py). g ≥ 0 is kept by clipping the element-vertex values (a linear function
+    with non-negative vertex values is non-negative), not by an M-matrix.
+
+    >>> from skfem import MeshTri
+    >>> from csplow.fem.discrete import Discretisation
+    >>> from csplow.fem.law import Law
+    >>> m = MeshTri.init_tensor(np.linspace(0, 1, 9), np.linspace(0, 1, 9))
+    >>> D = Discretisation(m)
+    >>> law = Law(0.4, 0.7, 0.3, 0.6, 0.0, 0.0, c_I=0.01)
+    >>> fl = FluidityDG(D, law, A=0.5, grain_ratio=0.05, g_min=1e-6)
+    >>> g = fl.update(np.full((D.nel, D.nq), 2.0), np.ones((D.nel, D.nq)), np.full(D.nel, 0.6))
+    >>> bool(np.allclose(2.0 / (g + fl.g_min), law.mu_eff(0.6, 0.02), rtol=1e-6))
+    True
+    """
+
+    def __init__(self, disc, law, A, grain_ratio, g_min, tol=1e-6, max_newton=50, penalty=3.0):
+        from skfem import Basis, BilinearForm, ElementTriP1DG, InteriorFacetBasis, asm
+        from skfem.helpers import dot, grad, jump
+
+        self.disc, self.law = disc, law
+        self.A, self.eps, self.g_min = float(A), float(grain_ratio), float(g_min)
+        self.tol, self.max_newton = tol, max_newton
+        mesh = disc.mesh
+        e = ElementTriP1DG()
+        self.basis = Basis(mesh, e, quadrature=disc.ub.quadrature)
+        fb = [InteriorFacetBasis(mesh, e, side=i) for i in (0, 1)]
+
+        @BilinearForm
+        def laplace(u, v, w):
+            return dot(grad(u), grad(v))
+
+        @BilinearForm
+        def interior_penalty(u, v, w):
+            # summed over the four (side of u, side of v) pairs: grad(u).n / 2 on each side is {grad u}.n
+            ju, jv = jump(w, u, v)
+            return w.sigma * ju * jv - 0.5 * dot(grad(u), w.n) * jv - 0.5 * dot(grad(v), w.n) * ju
+
+        # σ_F = penalty |F| / min |K±|: the inverse of the height normal to the facet, which 1/|F| is
+        # not on stretched elements (with 1/|F| the strip test's 5:1 elements lose coercivity)
+        area = disc.area
+        facet_len = np.linalg.norm(mesh.p[:, mesh.facets[1, fb[0].find]] - mesh.p[:, mesh.facets[0, fb[0].find]], axis=0)
+        sigma = penalty * facet_len / np.minimum(area[fb[0].tind], area[fb[1].tind])
+        nqf = fb[0].X.shape[-1]
+        self.K = (laplace.assemble(self.basis)
+                  + asm(interior_penalty, fb, fb, sigma=np.repeat(sigma[:, None], nqf, axis=1))).tocsr()
+        self.dofs = self.basis.element_dofs.T.copy()  # (nel, 3)
+        self.P = np.stack([np.asarray(self.basis.basis[k][0]) for k in range(3)], axis=-1)  # (nel, nq, 3)
+        self.w = disc.w
+        Me = np.einsum("eq,eqj,eqk->ejk", self.w, self.P, self.P)
+        self.Me_inv = np.linalg.inv(Me)
+        rows = np.repeat(self.dofs, 3, axis=1).ravel()
+        cols = np.tile(self.dofs, (1, 3)).ravel()
+        self._rc = (rows, cols)
+        self.N = self.basis.N
+        self.t = mesh.t
+        self.g = None
+        self.newton_iterations = 0
+
+    def _lu_solve(self, J, b):
+        # the interior-penalty Jacobian is symmetric in structure: minimum degree on A^T + A fills in
+        # less than the default COLAMD (1.7x faster factorisations at 8000 unknowns)
+        return splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A").solve(b)
+
+    def to_quadrature(self, g):
+        return np.maximum(np.einsum("eqk,ek->eq", self.P, g[self.dofs]), 0.0)
+
+    def vertex_values(self, g):
+        """Area-weighted average over the elements at each vertex of their vertex values."""
+        nv = self.disc.mesh.p.shape[1]
+        # P1-DG's element dofs are the values at the element's vertices t[0], t[1], t[2]
+        wv = np.repeat(self.disc.area[None, :], 3, axis=0).ravel()
+        num = np.bincount(self.t.ravel(), weights=(g[self.dofs].T.ravel() * wv), minlength=nv)
+        return num / np.bincount(self.t.ravel(), weights=wv, minlength=nv)
+
+    def _load(self, f_q):
+        """(∫ f v_k)_k for a quadrature field f."""
+        b = np.zeros(self.N)
+        np.add.at(b, self.dofs, np.einsum("eq,eq,eqk->ek", self.w, f_q, self.P))
+        return b
+
+    def _project(self, f_q):
+        """L2 projection of a quadrature field onto P1-DG, element by element."""
+        b = np.einsum("eq,eq,eqk->ek", self.w, f_q, self.P)
+        ge = np.einsum("ejk,ek->ej", self.Me_inv, b)
+        g = np.zeros(self.N)
+        g[self.dofs] = ge
+        return g
+
+    def solve_quadrature(self, gd, p, phi, g0=None):
+        """Newton on the P1-DG equations for quadrature-point γ̇, p, φ (nel, nq); returns the dofs."""
+        g = np.maximum(self._project(self.local_guess(gd, p, phi)), 0.0) if g0 is None else g0.copy()
+        Ae2 = (self.A * self.eps) ** 2
+        mu_qs = self.threshold(phi)
+
+        def residual(g):
+            gq = self.to_quadrature(g)
+            mu = gd / (gq + self.g_min)
+            gl = self.local(mu, p, phi)
+            c = self.coupling(mu, phi)
+            return self.K @ g + self._load(c * (gq - gl)), (gq, mu, c, gl)
+
+        def scale(g, aux):
+            gq, _, c, gl = aux
+            return (np.linalg.norm(self.K @ g) + np.linalg.norm(self._load(c * gq))
+                    + np.linalg.norm(self._load(c * gl)))
+
+        def jacobian(g, aux):
+            gq, mu, c, gl = aux
+            dmu = -gd / (gq + self.g_min) ** 2
+            _, dgl = self.local(mu, p, phi, derivative=True)
+            d = c * (1.0 - dgl * dmu) + (gq - gl) * np.sign(mu - mu_qs) / Ae2 * dmu
+            Je = np.einsum("eq,eq,eqj,eqk->ejk", self.w, d, self.P, self.P)
+            return self.K + sp.csr_matrix((Je.ravel(), self._rc), shape=(self.N, self.N))
+
+        return self._newton(g, residual, scale, jacobian)
+
+    def update(self, gd_q, p_q, phi_el):
+        phi = np.repeat(np.asarray(phi_el)[:, None], self.disc.nq, axis=1)
+        self.g = self.solve_quadrature(gd_q, np.maximum(p_q, 0.0), phi, self.g)
+        return self.to_quadrature(self.g)

@@ -20,7 +20,7 @@ from csplow.errors import InputError, SimulationError
 from csplow.results import RunResult
 
 from .alg2 import ALG2, SQ2
-from .fluidity import Fluidity
+from .fluidity import Fluidity, FluidityDG
 from .law import Law
 from .problem import PlowProblem
 from .transport import Transport
@@ -138,8 +138,9 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         fl = None
         if f.rheology == "nonlocal":
             # the fluidity floor is the local law's regularisation: the same viscosity cap mu_s p / delta
-            fl = Fluidity(prob.disc, law, A=mat.nonlocal_A, grain_ratio=mat.grain_diameter / d,
-                          g_min=max(f.regularisation, 1e-6) / mat.mu_s)
+            space = FluidityDG if f.fluidity_element == "P1DG" else Fluidity
+            fl = space(prob.disc, law, A=mat.nonlocal_A, grain_ratio=mat.grain_diameter / d,
+                       g_min=max(f.regularisation, 1e-6) / mat.mu_s)
         return ALG2(prob, law, r0=f.augmentation, relax=f.pressure_relaxation, p_floor=f.pressure_floor,
                     tol=f.tolerance, max_iter=f.max_iterations, phi_ref=mat.phi0, delta=f.regularisation,
                     fluidity=fl, creep_dilates=f.creep_dilates)
@@ -402,7 +403,7 @@ class _Fields:
         fl = solver.fluidity
         if fl is not None and fl.g is not None:
             # the nonlocal law's fluidity g = gamma_dot/mu [1/s] and its stress ratio mu = gamma_dot/(g + g_min)
-            pdata["fluidity"] = fl.g * v / self.d
+            pdata["fluidity"] = fl.vertex_values(fl.g) * v / self.d
             ge = (fl.to_quadrature(fl.g) * D.w).sum(1) / D.area
             cd["mu_nonlocal"] = [gd / (ge + fl.g_min)]
         if self.moving:

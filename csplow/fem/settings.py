@@ -30,6 +30,11 @@ SETTINGS: dict[str, Field] = {
                       "as the elements) or 'nonlocal' (granular fluidity with the cooperativity length "
                       "xi = material.nonlocal_A d_g / sqrt(|mu - mu_qs(phi)|), Kamrin & Koval 2012; resolve xi: "
                       "mesh_h < xi; see docs/localisation.md)", choices=("local", "nonlocal")),
+    "fluidity_element": Field(str, "P1", "", "nonlocal law only: the space of the fluidity g: 'P1' (continuous, at the "
+                              "vertices, from vertex averages of gamma_dot and phi: g >= 0 by an M-matrix, but where xi < h "
+                              "it spreads a band over about three elements, a smoothed local law) or 'P1DG' (discontinuous, "
+                              "interior penalty, coupled at the flow's quadrature points: its xi -> 0 limit is the local law "
+                              "element by element); docs/localisation.md", choices=("P1", "P1DG")),
     "creep_dilates": Field(bool, True, "", "nonlocal law only: material creeping below its yield threshold "
                            "mu_qs(phi) (flowing only because fluidity diffuses in) dilates at tan psi gamma_dot like "
                            "yielded material (true), or keeps its volume (false: the dilatancy uses the local law's "

@@ -4,7 +4,9 @@
 2. A flowing strip next to unsheared material: where γ̇ = 0 the stress ratio of the flow rule is 0,
    the coupling is the constant c = μ_qs/(A d_g)², and the fluidity that diffuses in from the strip
    solves g'' = c g with g'(L) = 0: g = g(x_s) cosh((L − x)/ξ0)/cosh((L − x_s)/ξ0), ξ0 = A d_g/√μ_qs.
-   The lumped P1 solution converges to it at second order.
+   The lumped P1 solution converges to it at second order, and so does the interior-penalty P1-DG one
+   (FluidityDG) away from the strip's edge, where its g may jump by O(h).
+3. FluidityDG's ξ → 0 limit is local element by element (the vertex P1 averages γ̇ over neighbours).
 """
 
 import numpy as np
@@ -12,7 +14,7 @@ import pytest
 from skfem import MeshTri
 
 from csplow.fem.discrete import Discretisation
-from csplow.fem.fluidity import Fluidity
+from csplow.fem.fluidity import Fluidity, FluidityDG
 from csplow.fem.law import Law
 
 # phi = phi_c: the threshold mu_qs is mu_s; a dilatant law (K a > 0) exercises the quadratic inverse
@@ -31,10 +33,11 @@ def strip(nx, length=0.2, x_s=0.04):
     return xv, g
 
 
-def test_uniform_shear_gives_the_local_law():
+@pytest.mark.parametrize("space", [Fluidity, FluidityDG])
+def test_uniform_shear_gives_the_local_law(space):
     m = MeshTri.init_tensor(np.linspace(0, 1, 7), np.linspace(0, 1, 7))
     D = Discretisation(m)
-    fl = Fluidity(D, LAW, A=A, grain_ratio=EPS, g_min=1e-9)
+    fl = space(D, LAW, A=A, grain_ratio=EPS, g_min=1e-9)
     for gd, p in ((0.5, 0.3), (20.0, 1.0)):
         g = fl.update(np.full((D.nel, D.nq), gd), np.full((D.nel, D.nq), p), np.full(D.nel, 0.61))
         I = LAW.inertial(gd, p)
@@ -56,6 +59,52 @@ def test_fluidity_decays_over_the_cooperativity_length():
     e1, e2 = _error(25), _error(50)  # h = 0.008 (xi0/2), 0.004
     assert e2 < 1e-2, e2
     assert np.log2(e1 / e2) == pytest.approx(2.0, abs=0.3), (e1, e2)
+
+
+def _error_dg(nx, x_ref=0.08, x_far=0.1):
+    """FluidityDG on the strip (elements with centroid x < x_s shear at γ̇ = 5): the vertex values'
+    largest error beyond x_far against the exact decay, both normalised at x_ref (the decay's shape,
+    free of the O(h) jump at the strip's edge). Near-square elements: interior penalty's constants grow
+    with the aspect ratio."""
+    L, x_s = 0.2, 0.04
+    m = MeshTri.init_tensor(np.linspace(0.0, L, nx + 1), np.linspace(0.0, 0.02, nx // 10 + 1))
+    D = Discretisation(m)
+    fl = FluidityDG(D, LAW, A=A, grain_ratio=EPS, g_min=1e-9, tol=1e-12)
+    gd = np.where(D.xq[0].mean(axis=1)[:, None] < x_s, 5.0, 0.0) * np.ones((1, D.nq))
+    g = fl.vertex_values(fl.solve_quadrature(gd, np.ones_like(gd), np.full_like(gd, LAW.phi_c)))
+    xv = m.p[0]
+    far = xv > x_far
+    exact = np.cosh((L - xv[far]) / XI0) / np.cosh((L - x_ref) / XI0)
+    return np.max(np.abs(g[far] / g[np.argmin(np.abs(xv - x_ref))] - exact))
+
+
+def test_discontinuous_fluidity_decays_over_the_cooperativity_length():
+    """Second order (measured 1.74e-3, 4.67e-4 at h = ξ0/4, ξ0/8: order 1.9)."""
+    e1, e2 = _error_dg(50), _error_dg(100)
+    assert e2 < 1e-3, e2
+    assert np.log2(e1 / e2) == pytest.approx(2.0, abs=0.3), (e1, e2)
+
+
+def test_discontinuous_fluidity_is_local_element_by_element_as_xi_vanishes():
+    """A shear rate in one element only, ξ ≪ h: FluidityDG gives that element its local fluidity and
+    its neighbours none (to 1e-3 of it), while the vertex fluidity spreads it to the neighbours."""
+    m = MeshTri.init_tensor(np.linspace(0, 1, 9), np.linspace(0, 1, 9))
+    D = Discretisation(m)
+    gd = np.zeros((D.nel, D.nq))
+    k = 37
+    gd[k] = 2.0
+    p, phi = np.ones_like(gd), np.full(D.nel, 0.6)
+    for space, spread in ((FluidityDG, False), (Fluidity, True)):
+        fl = space(D, LAW, A=1e-4, grain_ratio=EPS, g_min=1e-9)
+        g = fl.update(gd, p, phi)
+        g_k = g[k].mean()
+        others = np.delete(g, k, axis=0)
+        if spread:
+            assert others.max() > 0.1 * g_k, space
+        else:
+            assert others.max() < 1e-3 * g_k, space
+            I = LAW.inertial(2.0, 1.0)
+            assert 2.0 / (g_k + fl.g_min) == pytest.approx(LAW.mu_eff(0.6, I), rel=1e-3)
 
 
 def test_creep_keeps_its_volume_only_when_asked():

@@ -15,7 +15,7 @@ import pytest
 from csplow import load_scene
 from csplow.fem.alg2 import ALG2
 from csplow.fem.band import band_width, speed_profile
-from csplow.fem.fluidity import Fluidity
+from csplow.fem.fluidity import Fluidity, FluidityDG
 from csplow.fem.law import Law
 from csplow.fem.plow import band_geometry
 from csplow.fem.problem import PlowProblem
@@ -23,8 +23,8 @@ from csplow.fem.problem import PlowProblem
 PHI0 = 0.62
 
 
-def initial_band(h, scene="paper-bulk", phi0=PHI0, nonlocal_law=False, solves=4):
-    sc = load_scene(scene).with_values({"model": "fem", "material.phi0": phi0})
+def initial_band(h, scene="paper-bulk", phi0=PHI0, nonlocal_law=False, solves=4, values=None, space=Fluidity):
+    sc = load_scene(scene).with_values({"model": "fem", "material.phi0": phi0, **(values or {})})
     f = sc.fem
     pb = PlowProblem(h=h, grading=f.mesh_grading, length=3.0, depth=f.domain_depth,
                      wall_friction=sc.plate.wall_friction, tip_ratio=f.tip_refinement)
@@ -32,7 +32,7 @@ def initial_band(h, scene="paper-bulk", phi0=PHI0, nonlocal_law=False, solves=4)
     fl = None
     if nonlocal_law:
         m = sc.material
-        fl = Fluidity(pb.disc, law, A=m.nonlocal_A, grain_ratio=m.grain_diameter / sc.plate.depth,
+        fl = space(pb.disc, law, A=m.nonlocal_A, grain_ratio=m.grain_diameter / sc.plate.depth,
                       g_min=f.regularisation / m.mu_s)
     s = ALG2(pb, law, r0=f.augmentation, relax=f.pressure_relaxation, tol=1e-3, max_iter=3000,
              phi_ref=phi0, delta=f.regularisation, fluidity=fl)
@@ -75,3 +75,20 @@ def test_nonlocal_band_keeps_its_width_where_xi_is_resolved():
     w1, w2 = b[0.14]["w"], b[0.07]["w"]
     assert 0.85 < w2 / w1 < 1.0, (w1, w2)
     assert w2 / 0.07 > 4.0, w2
+
+
+def test_vertex_fluidity_below_its_length_is_not_the_local_law(bands):
+    """Where ξ is far below h the nonlocal law should be the local law, but its discretisation is not:
+    the fluidity lives at the vertices (P1, from vertex averages of γ̇), so the band it allows is about
+    three elements wide whatever ξ is. Paper-bulk, h = 0.14 d (ξ in the band ≈ 0.017 d at the published
+    A = 0.48): measured w = 0.4466 d at A = 0.48 and 0.4460 d at A/100 (3.2 elements), against the local
+    law's 0.151 d (1.1 elements). This is why the nonlocal runs with ξ < h do not reproduce the local
+    law's force events (docs/localisation.md "The vertex fluidity's own width"). The discontinuous
+    fluidity (``fem.fluidity_element = "P1DG"``) at A/100 gives the local law's sharp band back:
+    measured 0.167 d (1.2 elements), force within 3 % of the local law's."""
+    w = {A: initial_band(0.14, nonlocal_law=True, values={"material.nonlocal_A": A})["w"] for A in (0.48, 0.0048)}
+    assert abs(w[0.0048] / w[0.48] - 1.0) < 0.02, w       # ξ a hundred times smaller: the same band
+    assert w[0.0048] / 0.14 > 2.5, w                       # several elements wide ...
+    assert w[0.0048] > 2.0 * bands[0.14]["w"], (w, bands)  # ... where the local law's is one
+    w_dg = initial_band(0.14, nonlocal_law=True, values={"material.nonlocal_A": 0.0048}, space=FluidityDG)["w"]
+    assert w_dg < 1.3 * bands[0.14]["w"], (w_dg, bands)
