@@ -19,7 +19,7 @@ import numpy as np
 from csplow.errors import InputError, SimulationError
 from csplow.results import RunResult
 
-from .alg2 import ALG2, SQ2
+from .alg2 import ALG2
 from .fluidity import Fluidity, FluidityDG
 from .law import Law
 from .problem import PlowProblem
