@@ -118,3 +118,23 @@ def test_fem_rate_terms_quick_times_the_events_of_two_laws():
         assert all(s >= doc["meta"]["drop"] for s in e["drops_size"])
         assert all(0.0 <= x <= r["travel_d"] for x in e["drops_x"])
         assert e["quiet_d"] <= r["travel_d"] + 1e-9
+
+
+def test_fem_xi_limit_quick_gives_the_local_band_back_with_the_discontinuous_fluidity():
+    """The local law and the nonlocal law at A/100 with the vertex (P1) and the P1-DG fluidity on the
+    coarse level (16 steps): all complete with a finite force; the DG band is within 50 % of the local
+    one's width and under 0.6 of the vertex fluidity's (at ξ ≪ h the DG limit is the local law element
+    by element, the vertex fluidity spreads the band over ~3 elements; measured on the initial state in
+    tests/fem/test_localisation.py), and both nonlocal forces are within 5 % of the local law's."""
+    start = time.time()
+    run_script("validation/fem_xi_limit.py", "--quick")
+    doc = fresh_json(FIG / "fem_xi_limit_quick.json", start)
+    runs = {r["variant"]: r for r in doc["runs"]}
+    assert sorted(runs) == ["dg-A/100", "local", "p1-A/100"]
+    for r in runs.values():
+        assert r["complete"] and math.isfinite(r["F_mean"]), r["variant"]
+        assert all(s >= doc["meta"]["drop"] for s in r["events"]["drops_size"])
+        assert r["F_mean"] == pytest.approx(runs["local"]["F_mean"], rel=0.05), r["variant"]
+    w = {k: r["band_width"] for k, r in runs.items()}
+    assert w["dg-A/100"] < 1.5 * w["local"], w
+    assert w["dg-A/100"] < 0.6 * w["p1-A/100"], w

@@ -31,10 +31,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from csplow import analysis, load_scene
+from csplow import load_scene
 from csplow.fem.law import RATE_TERMS
 
-import parallel  # validation/parallel.py, beside this script
+import variant_runs  # validation/variant_runs.py, beside this script
 from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates, stored_study
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -95,21 +95,7 @@ def rate_sensitivity(overrides):
 
 def events(row):
     """The drops of the whole record and what the quiet phase and the resumed events are (see the module doc)."""
-    x, F = np.asarray(row["x_d"]), np.asarray(row["F"])
-    xs, size = analysis.force_drops(x, F, DROP)
-    out = {"drops_x": xs.tolist(), "drops_size": size.tolist(), "n_drops": int(xs.size)}
-    # the quiet phase: the longest gap between drops, or from the last drop to the end (then a lower bound)
-    gaps = np.diff(np.concatenate((xs, [x[-1]]))) if xs.size else np.array([x[-1] - x[0]])
-    k = int(np.argmax(gaps))
-    out["quiet_from_d"] = float(xs[k]) if xs.size else float(x[0])
-    out["quiet_d"] = float(gaps[k])
-    out["quiet_open"] = bool(k == gaps.size - 1)  # runs to the end of the record: no event after it
-    after = xs[k + 1:] if xs.size else xs
-    out["resume_d"] = float(after[0]) if after.size else None
-    out["after_n"] = int(after.size)
-    out["after_size"] = float(size[k + 1:].mean()) if after.size else None
-    out["after_spacing_d"] = float(np.diff(after).mean()) if after.size >= 2 else None
-    return out
+    return variant_runs.events(row, DROP)
 
 
 def run_variant(name, quick):
@@ -125,20 +111,10 @@ def run_variant(name, quick):
 def reused(name):
     """The variant's run from its fem_mesh_convergence study, after checking that it was run as this study runs."""
     v = VARIANTS[name]
-    path = FIG / f"fem_mesh_convergence_{v.tag}.json"
-    if not path.exists():
-        raise SystemExit(f"--reuse: {path.name} is missing; run the variant without --reuse")
-    doc = json.loads(path.read_text())
-    m = doc["meta"]
     want = {"scene": "paper-bulk", "top": "fixed", "distance_d": v.distance, "dt_per_h": DT_PER_H,
-            "overrides": {k: float(x) if isinstance(x, (int, float)) else x for k, x in v.overrides.items()}}
-    got = {k: m.get(k) for k in want}
-    if got != want:
-        raise SystemExit(f"--reuse: {path.name} was run with {got}, this study needs {want}")
-    rows = [r for r in doc["runs"] if r["phi0"] == v.phi0 and r["h"] == v.h and r["law"] == "local" and r["complete"]]
-    if not rows:
-        raise SystemExit(f"--reuse: {path.name} has no complete local run at φ0 = {v.phi0}, h = {v.h}")
-    return {**rows[0], "variant": name, "reused_from": f"{path.name} ({m.get('command')})"}
+            "overrides": variant_runs.as_floats(v.overrides)}
+    return variant_runs.reused(name, v.tag, want, lambda r: r["phi0"] == v.phi0 and r["h"] == v.h and r["law"] == "local",
+                               f"local run at φ0 = {v.phi0}, h = {v.h}")
 
 
 def intermittency():
@@ -199,20 +175,8 @@ def figure(rows, meta, path):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(1, 2, figsize=(13, 10), gridspec_kw={"width_ratios": [2.2, 1]})
-    a = ax[0]
-    step = 0.75
-    for k, r in enumerate(rows):
-        x, F = np.asarray(r["x_d"]), np.asarray(r["F"])
-        off = -step * k
-        a.plot(x, F - F.mean() + off, color=f"C{k % 10}", lw=1.0)
-        e = r["events"]
-        a.plot(e["drops_x"], np.interp(e["drops_x"], x, F) - F.mean() + off, "v", color=f"C{k % 10}", ms=4)
-        a.text(x[-1] + 0.1, off, VARIANTS[r["variant"]].label, fontsize=7, va="center")
-    a.set_xlim(right=max(np.asarray(r["x_d"])[-1] for r in rows) * 1.55)
-    a.set_yticks([])
-    a.set_xlabel("plate travel x / d")
-    a.set_ylabel(f"F_x − ⟨F_x⟩, offset by {step:g} ρgWd² per run")
-    a.set_title(f"(a) force records (▼: drops ≥ {DROP:g} ρgWd²)")
+    variant_runs.force_records(ax[0], rows, lambda r: VARIANTS[r["variant"]].label, DROP, 0.75)
+    ax[0].set_xlim(right=max(np.asarray(r["x_d"])[-1] for r in rows) * 1.55)
     a = ax[1]
     for k, r in enumerate(rows):
         e, (dmu, a_psi) = r["events"], r["rate_sensitivity"]
@@ -230,16 +194,6 @@ def figure(rows, meta, path):
     plt.close(fig)
 
 
-def write(stem, meta, rows, with_figure=True):
-    FIG.mkdir(parents=True, exist_ok=True)
-    (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "runs": rows}, indent=1, default=lambda o: None))
-    md = markdown(rows, meta)
-    (FIG / f"{stem}.md").write_text(md)
-    print(md)
-    if with_figure:
-        figure(rows, meta, FIG / f"{stem}.png")
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="the scene's law and a = 0 at h = 0.14 d, 16 steps each")
@@ -255,7 +209,7 @@ def main(argv=None):
     stem = "fem_rate_terms" + ("_quick" if a.quick else "")
     if a.replot:
         old = stored_study(ap, stem)
-        write(stem, old["meta"], old["runs"])
+        variant_runs.write(stem, old["meta"], old["runs"], markdown, figure)
         return
     names = a.variants or (["scene", "a0"] if a.quick else list(VARIANTS))
     h = 0.14 if a.quick else VARIANTS["scene"].h
@@ -269,16 +223,11 @@ def main(argv=None):
         rows = [reused(n) for n in names]
         meta["intermittency"] = intermittency()
     else:
-        args = [(n, a.quick) for n in names]
-        rows = [r for _, r in parallel.completed(run_variant, args, a.jobs)]
-        rows.sort(key=lambda r: names.index(r["variant"]))
-    rows = [{k: v for k, v in r.items() if k not in ("profile", "w_steps", "theta_deg")} for r in rows]  # not used here
+        rows = variant_runs.run_all(run_variant, names, a.quick, a.jobs)
+    rows = variant_runs.finish(rows, DROP)
     for r in rows:
-        if not r["complete"]:
-            raise SystemExit(f"{r['variant']}: the run failed: {r['error']}")
-        r["events"] = events(r)
         r["rate_sensitivity"] = rate_sensitivity(VARIANTS[r["variant"]].overrides)
-    write(stem, meta, rows)
+    variant_runs.write(stem, meta, rows, markdown, figure)
 
 
 if __name__ == "__main__":

@@ -220,7 +220,10 @@ class FluidityDG(Fluidity):
     c-weighted projection of g_loc onto its own linear functions: no neighbour enters. Where ξ is resolved
     it converges to the same solution as the vertex fluidity (second order in the strip test,
     tests/fem/test_fluidity.py). g ≥ 0 is kept by clipping the element-vertex values (a linear function
-    with non-negative vertex values is non-negative), not by an M-matrix.
+    with non-negative vertex values is non-negative), not by an M-matrix. Each update takes at most
+    ``max_newton`` = 15 Newton steps from the last g (ALG2 updates g every 10 of its iterations, so the
+    Newton solve continues across updates): on the plow's initial state at A/100 that changes the band
+    width by 0.3 % and the force by 0.2 % against 50 steps, at 0.6 of the cost.
 
     >>> from skfem import MeshTri
     >>> from csplow.fem.discrete import Discretisation
@@ -234,7 +237,7 @@ class FluidityDG(Fluidity):
     True
     """
 
-    def __init__(self, disc, law, A, grain_ratio, g_min, tol=1e-6, max_newton=50, penalty=3.0):
+    def __init__(self, disc, law, A, grain_ratio, g_min, tol=1e-6, max_newton=15, penalty=3.0):
         from skfem import Basis, BilinearForm, ElementTriP1DG, InteriorFacetBasis, asm
         from skfem.helpers import dot, grad, jump
 
@@ -272,14 +275,31 @@ class FluidityDG(Fluidity):
         rows = np.repeat(self.dofs, 3, axis=1).ravel()
         cols = np.tile(self.dofs, (1, 3)).ravel()
         self._rc = (rows, cols)
+        self._K_blocks = np.asarray(self.K[rows, cols]).reshape(-1, 3, 3)
         self.N = self.basis.N
         self.t = mesh.t
         self.g = None
         self.newton_iterations = 0
 
     def _lu_solve(self, J, b):
-        # the interior-penalty Jacobian is symmetric in structure: minimum degree on A^T + A fills in
-        # less than the default COLAMD (1.7x faster factorisations at 8000 unknowns)
+        # GMRES preconditioned by J's own 3x3 element blocks: where ξ < h the coupling c = 1/ξ² makes the
+        # blocks dominate and a few iterations do; a direct solve (minimum degree on A^T + A: the matrix is
+        # symmetric in structure) where they do not
+        from scipy.sparse.linalg import LinearOperator, gmres
+
+        e = self.dofs
+        inv = np.linalg.inv(self._blocks)  # J's element blocks, from jacobian()
+
+        def prec(r):
+            out = np.empty_like(r)
+            out[e] = np.einsum("ejk,ek->ej", inv, r[e])
+            return out
+
+        x, info = gmres(J, b, rtol=1e-10, atol=0.0, restart=60, maxiter=3,
+                        M=LinearOperator(J.shape, prec, dtype=float))
+        if info == 0:
+            self.krylov_solves = getattr(self, "krylov_solves", 0) + 1
+            return x
         return splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A").solve(b)
 
     def to_quadrature(self, g):
@@ -331,6 +351,7 @@ class FluidityDG(Fluidity):
             _, dgl = self.local(mu, p, phi, derivative=True)
             d = c * (1.0 - dgl * dmu) + (gq - gl) * np.sign(mu - mu_qs) / Ae2 * dmu
             Je = np.einsum("eq,eq,eqj,eqk->ejk", self.w, d, self.P, self.P)
+            self._blocks = self._K_blocks + Je
             return self.K + sp.csr_matrix((Je.ravel(), self._rc), shape=(self.N, self.N))
 
         return self._newton(g, residual, scale, jacobian)

@@ -1,0 +1,183 @@
+"""The nonlocal law as its length vanishes: which discretisation of the fluidity gives back the local law.
+
+As ξ = A d_g/√|μ − μ_qs| → 0 the granular-fluidity flow rule is the local law, g = g_loc. The local law's
+plow renews its band (force events); the nonlocal plow, at every A and mesh run so far, does not. Is that
+the length, or the way the fluidity is discretised? Each variant is the same plow (the paper's law on the
+16-grain plate, φ0 = 0.63, fixed top, h = 0.1 d unless given, Δt = h/4, 6 d of drag), run with
+fem_mesh_convergence.py's one(): the local law; the local law with its φ filtered over ℓ ≪ h and ℓ = h/2
+(the softening seen through a vertex projection, no flow-rule length); the nonlocal law at A/100 with the
+vertex fluidity (``fem.fluidity_element = "P1"``, the default) and with the discontinuous one ("P1DG"),
+and the P1DG law as A grows back to the published 0.48. Measured per run, as in fem_rate_terms.py: the
+force drops of at least ``DROP`` ρgWd² over the whole record, σ_F (each half) and ΔL over the second half,
+the band width w/h and the dense share (fem_mesh_convergence.py's definitions). See docs/localisation.md
+"The vertex fluidity's own width".
+
+    nice python validation/fem_xi_limit.py [--quick] [--variants local p1-A/100 ...] [--jobs 2]
+           [--reuse] [--replot]
+
+--reuse takes each variant's run from the fem_mesh_convergence study json that holds it (the tag in
+VARIANTS; its settings are checked against this study's). Writes docs/figures/fem_xi_limit.{json,md,png}
+(--quick: fem_xi_limit_quick.*, three variants at h = 0.14 d, 16 steps).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import time
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+import variant_runs  # validation/variant_runs.py, beside this script
+from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates, stored_study
+
+ROOT = Path(__file__).resolve().parents[1]
+DROP = 0.1  # ρgWd², as in fem_rate_terms.py
+PHI0, DISTANCE, DT_PER_H = 0.63, 6.0, 0.25
+PLATE = {"plate.depth": 0.004096, "plate.speed": 0.009}  # 16 grains deep, the paper's Froude number
+A_PUBLISHED = 0.48
+XI_BAND_PUBLISHED = 0.11  # d: ξ in the band at A = 0.48 on this plate (docs/localisation.md); ξ ∝ A
+
+
+class Variant(NamedTuple):
+    label: str
+    law: str              # fem_mesh_convergence's law: local | filtered | nonlocal
+    overrides: dict       # scene values beyond PLATE
+    tag: str              # the fem_mesh_convergence study that holds the run (--reuse)
+    h: float = 0.1
+    filter_length: float = 0.0
+    distance: float = DISTANCE  # drag in d
+
+
+def _dg(A):
+    return {"material.nonlocal_A": A, "fem.fluidity_element": "P1DG"}
+
+
+VARIANTS = {
+    "local-h0.14": Variant("local law", "local", {}, "A-local-levels", h=0.14),
+    "local": Variant("local law", "local", {}, "A-local"),
+    "local-h0.07": Variant("local law", "local", {}, "A-local-levels", h=0.07),
+    "local-h0.05": Variant("local law", "local", {}, "A-local-h0.05", h=0.05),
+    "filtered-0.001": Variant("local law, φ filtered over ℓ = 0.001 d", "filtered", {}, "A-filtered-0.001",
+                              filter_length=0.001),
+    "filtered-0.05": Variant("local law, φ filtered over ℓ = 0.05 d", "filtered", {}, "A-filtered-0.05",
+                             filter_length=0.05),
+    "p1-A/100": Variant("nonlocal, vertex fluidity, A/100", "nonlocal", {"material.nonlocal_A": 0.0048}, "A-0.0048"),
+    **{f"p1-A/100-h{h:g}": Variant("nonlocal, vertex fluidity, A/100", "nonlocal",
+                                   {"material.nonlocal_A": 0.0048}, "A-0.0048-fine", h=h) for h in (0.07, 0.05)},
+    "dg-A/100": Variant("nonlocal, P1-DG fluidity, A/100", "nonlocal", _dg(0.0048), "DG-A-0.0048"),
+    "dg-A/100-12d": Variant("nonlocal, P1-DG fluidity, A/100, 12 d", "nonlocal", _dg(0.0048), "DG-A-0.0048-12d",
+                            distance=12.0),
+    "dg-A/10": Variant("nonlocal, P1-DG fluidity, A/10", "nonlocal", _dg(0.048), "DG-A-0.048"),
+    "dg-A": Variant("nonlocal, P1-DG fluidity, A = 0.48", "nonlocal", _dg(A_PUBLISHED), "DG-A-0.48"),
+}
+
+
+def xi_band(v):
+    """ξ in the band (d), scaled from the published A's measured value; 0 for the local law."""
+    return XI_BAND_PUBLISHED * v.overrides.get("material.nonlocal_A", A_PUBLISHED) / A_PUBLISHED if v.law == "nonlocal" else 0.0
+
+
+def run_variant(name, quick):
+    v = VARIANTS[name]
+    h = 0.14 if quick else v.h
+    max_steps, initial_outer = (16, 4) if quick else (0, None)
+    row = one("paper-bulk", PHI0, h, v.law, v.filter_length, v.distance, DT_PER_H * h, max_steps, initial_outer,
+              "fixed", {**PLATE, **v.overrides})
+    row["variant"] = name
+    return row
+
+
+def reused(name):
+    """The variant's run from its fem_mesh_convergence study, after checking that it was run as this study runs."""
+    v = VARIANTS[name]
+    want = {"scene": "paper-bulk", "top": "fixed", "distance_d": v.distance, "dt_per_h": DT_PER_H,
+            "overrides": variant_runs.as_floats({**PLATE, **v.overrides})}
+    return variant_runs.reused(name, v.tag, want, lambda r: (r["phi0"] == PHI0 and r["h"] == v.h and r["law"] == v.law
+                                                           and abs(r["filter_length"] - v.filter_length) < 1e-12),
+                               f"{v.law} run at φ0 = {PHI0}, h = {v.h}")
+
+
+def markdown(rows, meta):
+    L = [f"The plow as the flow rule's length vanishes ({meta['mode']} mode, `{meta['command']}`): the paper's law on "
+         f"the 16-grain plate, φ0 = {PHI0}, fixed top, Δt = {DT_PER_H:g} h, {DISTANCE:g} d unless given. ξ_band: ξ in the band, "
+         f"scaled from its value at A = {A_PUBLISHED} ({XI_BAND_PUBLISHED} d). Drops: falls of the force by ≥ {DROP:g} "
+         "ρgWd² over the whole record; ⟨F⟩, σ_F (each half), ΔL, w and the dense share over the second half. Forces in "
+         "ρgWd², lengths in d.", "",
+         "| variant | h/d | ξ_band/h | w/h | drops (mean size) | ⟨F⟩ | σ_F (halves) | ΔL | dense share [min, max] | CPU s |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        v, e = VARIANTS[r["variant"]], r["events"]
+        dl = (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in event_spacings(r))})" if oscillates(r)
+              else f"steady ({r['n_crossings']} crossings)")
+        ds = r.get("dense_share")
+        share = f"{ds[0]:.3f} [{ds[1]:.3f}, {ds[2]:.3f}]" if ds else "—"
+        size = f" ({np.mean(e['drops_size']):.2f})" if e["n_drops"] else ""
+        L.append(f"| {v.label} | {r['h']:g} | {xi_band(v) / r['h']:.3g} | {r['band_width'] / r['h']:.2f} | "
+                 f"{e['n_drops']}{size} | {r['F_mean']:.3f} | {r['sigma_F']:.4f} "
+                 f"({', '.join(f'{s:.4f}' for s in half_window_sigma(r)) or '—'}) | {dl} | {share} | {r['cpu_s']:.0f} |")
+    if any("reused_from" in r for r in rows):
+        L += ["", "Runs taken from the fem_mesh_convergence studies (--reuse):", ""]
+        L += [f"- {r['variant']}: {r['reused_from']}" for r in rows if "reused_from" in r]
+    return "\n".join(L) + "\n"
+
+
+def figure(rows, meta, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(13, 7), gridspec_kw={"width_ratios": [2.2, 1]})
+    variant_runs.force_records(ax[0], rows, lambda r: VARIANTS[r["variant"]].label + f", h = {r['h']:g} d", DROP, 0.8)
+    ax[0].set_xlim(right=max(np.asarray(r["x_d"])[-1] for r in rows) * 1.6)
+    a = ax[1]
+    for k, r in enumerate(rows):
+        a.plot(r["band_width"] / r["h"], max(r["sigma_F"], 1e-5), "o", color=f"C{k % 10}", ms=7)
+        a.annotate(r["variant"], (r["band_width"] / r["h"], max(r["sigma_F"], 1e-5)), textcoords="offset points",
+                   xytext=(6, 3 - 9 * (k % 2)), fontsize=7)
+    a.set_yscale("log")
+    a.set_xlabel("band width in elements, w/h")
+    a.set_ylabel("σ_F (second half) / ρgWd²")
+    a.set_title("(b) the events and the band's width in elements")
+    fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, φ0 = {PHI0}, Δt = h/4: the flow rule as its length vanishes")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="the local law and the nonlocal law at A/100 (vertex and P1-DG fluidity), h = 0.14 d, 16 steps")
+    ap.add_argument("--variants", nargs="+", choices=tuple(VARIANTS), default=None)
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
+    ap.add_argument("--reuse", action="store_true", help="take the runs from the fem_mesh_convergence study jsons")
+    ap.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
+    a = ap.parse_args(argv)
+    if a.jobs < 1:
+        ap.error(f"--jobs must be >= 1, got {a.jobs}")
+    if a.quick and a.reuse:
+        ap.error("--reuse takes the full runs; it does not go with --quick")
+    stem = "fem_xi_limit" + ("_quick" if a.quick else "")
+    if a.replot:
+        old = stored_study(ap, stem)
+        variant_runs.write(stem, old["meta"], old["runs"], markdown, figure)
+        return
+    names = a.variants or (["local", "p1-A/100", "dg-A/100"] if a.quick else list(VARIANTS))
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                            text=True).stdout.strip()
+    cmd = "python validation/fem_xi_limit.py" + (" --quick" if a.quick else "") + (
+        f" --variants {' '.join(names)}" if a.variants else "") + (" --reuse" if a.reuse else "")
+    meta = {"mode": "quick" if a.quick else "default", "command": cmd, "dt_per_h": DT_PER_H, "drop": DROP,
+            "commit": commit, "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
+    if a.reuse:
+        rows = [reused(n) for n in names]
+    else:
+        rows = variant_runs.run_all(run_variant, names, a.quick, a.jobs)
+    variant_runs.write(stem, meta, variant_runs.finish(rows, DROP), markdown, figure)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,105 @@
+"""One plow run per variant of its scene values: the pieces fem_rate_terms.py and fem_xi_limit.py share.
+
+A variant study runs the same plow (fem_mesh_convergence.one) with a few scene values changed, or takes
+each run from the fem_mesh_convergence study json that holds it (``--reuse``, after checking that the
+study ran it with this study's settings); it times the force events of each record (``events``) and writes
+its json, table and figure under docs/figures (``write``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from csplow import analysis
+
+import parallel  # validation/parallel.py, beside this script
+
+FIG = Path(__file__).resolve().parents[1] / "docs" / "figures"
+NOT_USED = ("profile", "w_steps", "theta_deg")  # per-step fields of fem_mesh_convergence's rows
+
+
+def events(row, drop):
+    """The drops of at least ``drop`` over the whole record (csplow.analysis.force_drops), the longest
+    interval without one (the quiet phase; ``quiet_open``: it runs to the end of the record, a lower bound),
+    where the events resume after it, and their number, mean size and mean spacing from there on."""
+    x, F = np.asarray(row["x_d"]), np.asarray(row["F"])
+    xs, size = analysis.force_drops(x, F, drop)
+    out = {"drops_x": xs.tolist(), "drops_size": size.tolist(), "n_drops": int(xs.size)}
+    gaps = np.diff(np.concatenate((xs, [x[-1]]))) if xs.size else np.array([x[-1] - x[0]])
+    k = int(np.argmax(gaps))
+    out["quiet_from_d"] = float(xs[k]) if xs.size else float(x[0])
+    out["quiet_d"] = float(gaps[k])
+    out["quiet_open"] = bool(k == gaps.size - 1)
+    after = xs[k + 1:] if xs.size else xs
+    out["resume_d"] = float(after[0]) if after.size else None
+    out["after_n"] = int(after.size)
+    out["after_size"] = float(size[k + 1:].mean()) if after.size else None
+    out["after_spacing_d"] = float(np.diff(after).mean()) if after.size >= 2 else None
+    return out
+
+
+def reused(name, tag, want, select, what):
+    """Variant ``name``'s run from fem_mesh_convergence_<tag>.json: its meta must hold ``want`` (key: value),
+    ``select(row)`` picks the run; ``what`` names it in the message when none does."""
+    path = FIG / f"fem_mesh_convergence_{tag}.json"
+    if not path.exists():
+        raise SystemExit(f"--reuse: {path.name} is missing; run the variant without --reuse")
+    doc = json.loads(path.read_text())
+    m = doc["meta"]
+    got = {k: m.get(k) for k in want}
+    if got != want:
+        raise SystemExit(f"--reuse: {path.name} was run with {got}, this study needs {want}")
+    rows = [r for r in doc["runs"] if r["complete"] and select(r)]
+    if not rows:
+        raise SystemExit(f"--reuse: {path.name} has no complete {what}")
+    return {**rows[0], "variant": name, "reused_from": f"{path.name} ({m.get('command')})"}
+
+
+def as_floats(overrides):
+    """Scene overrides as fem_mesh_convergence's meta stores them (numbers as floats)."""
+    return {k: float(x) if isinstance(x, (int, float)) else x for k, x in overrides.items()}
+
+
+def run_all(run_variant, names, quick, jobs):
+    """``run_variant(name, quick)`` for every name, ``jobs`` at once, in the order of ``names``."""
+    rows = [r for _, r in parallel.completed(run_variant, [(n, quick) for n in names], jobs)]
+    return sorted(rows, key=lambda r: names.index(r["variant"]))
+
+
+def finish(rows, drop):
+    """Drop the per-step fields, refuse a failed run (exit with its error), time each record's events."""
+    rows = [{k: v for k, v in r.items() if k not in NOT_USED} for r in rows]
+    for r in rows:
+        if not r["complete"]:
+            raise SystemExit(f"{r['variant']}: the run failed: {r['error']}")
+        r["events"] = events(r, drop)
+    return rows
+
+
+def force_records(a, rows, label, drop, step):
+    """Panel: each record's F − ⟨F⟩, offset by ``step`` per run, its drops marked and ``label(row)`` beside it."""
+    for k, r in enumerate(rows):
+        x, F = np.asarray(r["x_d"]), np.asarray(r["F"])
+        off = -step * k
+        a.plot(x, F - F.mean() + off, color=f"C{k % 10}", lw=1.0)
+        e = r["events"]
+        a.plot(e["drops_x"], np.interp(e["drops_x"], x, F) - F.mean() + off, "v", color=f"C{k % 10}", ms=4)
+        a.text(x[-1] + 0.1, off, label(r), fontsize=7, va="center")
+    a.set_yticks([])
+    a.set_xlabel("plate travel x / d")
+    a.set_ylabel(f"F_x − ⟨F_x⟩, offset by {step:g} ρgWd² per run")
+    a.set_title(f"(a) force records (▼: drops ≥ {drop:g} ρgWd²)")
+
+
+def write(stem, meta, rows, markdown, figure, with_figure=True):
+    """The study's json, its table (``markdown(rows, meta)``, printed) and figure (``figure(rows, meta, path)``)."""
+    FIG.mkdir(parents=True, exist_ok=True)
+    (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "runs": rows}, indent=1, default=lambda o: None))
+    md = markdown(rows, meta)
+    (FIG / f"{stem}.md").write_text(md)
+    print(md)
+    if with_figure:
+        figure(rows, meta, FIG / f"{stem}.png")
