@@ -22,10 +22,7 @@ h = 0.14 d, 16 steps).
 
 from __future__ import annotations
 
-import argparse
 import json
-import subprocess
-import time
 from pathlib import Path
 from typing import NamedTuple
 
@@ -35,10 +32,9 @@ from csplow import load_scene
 from csplow.fem.law import RATE_TERMS
 
 import variant_runs  # validation/variant_runs.py, beside this script
-from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates, stored_study
+from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates
 
-ROOT = Path(__file__).resolve().parents[1]
-FIG = ROOT / "docs" / "figures"
+FIG = Path(__file__).resolve().parents[1] / "docs" / "figures"
 DROP = 0.1  # ρgWd²: the resumed events fall by 0.23-0.39, the quiet phase's wander by < 0.05
 
 class Variant(NamedTuple):
@@ -194,40 +190,18 @@ def figure(rows, meta, path):
     plt.close(fig)
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="the scene's law and a = 0 at h = 0.14 d, 16 steps each")
-    ap.add_argument("--variants", nargs="+", choices=tuple(VARIANTS), default=None)
-    ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
-    ap.add_argument("--reuse", action="store_true", help="take the runs from the fem_mesh_convergence study jsons")
-    ap.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
-    a = ap.parse_args(argv)
-    if a.jobs < 1:
-        ap.error(f"--jobs must be >= 1, got {a.jobs}")
-    if a.quick and a.reuse:
-        ap.error("--reuse takes the full runs; it does not go with --quick")
-    stem = "fem_rate_terms" + ("_quick" if a.quick else "")
-    if a.replot:
-        old = stored_study(ap, stem)
-        variant_runs.write(stem, old["meta"], old["runs"], markdown, figure)
-        return
-    names = a.variants or (["scene", "a0"] if a.quick else list(VARIANTS))
-    h = 0.14 if a.quick else VARIANTS["scene"].h
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                            text=True).stdout.strip()
-    cmd = "python validation/fem_rate_terms.py" + (" --quick" if a.quick else "") + (
-        f" --variants {' '.join(names)}" if a.variants else "") + (" --reuse" if a.reuse else "")
-    meta = {"mode": "quick" if a.quick else "default", "command": cmd, "h": h, "dt_per_h": DT_PER_H,
-            "drop": DROP, "commit": commit, "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
-    if a.reuse:
-        rows = [reused(n) for n in names]
+def annotate(rows, meta, args):
+    if args.reuse:
         meta["intermittency"] = intermittency()
-    else:
-        rows = variant_runs.run_all(run_variant, names, a.quick, a.jobs)
-    rows = variant_runs.finish(rows, DROP)
     for r in rows:
         r["rate_sensitivity"] = rate_sensitivity(VARIANTS[r["variant"]].overrides)
-    variant_runs.write(stem, meta, rows, markdown, figure)
+
+
+def main(argv=None):
+    variant_runs.main(__file__, __doc__, "the scene's law and a = 0 at h = 0.14 d, 16 steps each", VARIANTS,
+                      ["scene", "a0"], run_variant, reused, markdown, figure, DROP,
+                      extra_meta=lambda a: {"h": 0.14 if a.quick else VARIANTS["scene"].h, "dt_per_h": DT_PER_H},
+                      annotate=annotate, argv=argv)
 
 
 if __name__ == "__main__":

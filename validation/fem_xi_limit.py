@@ -22,19 +22,15 @@ VARIANTS; its settings are checked against this study's). Writes docs/figures/fe
 
 from __future__ import annotations
 
-import argparse
-import subprocess
-import time
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 import variant_runs  # validation/variant_runs.py, beside this script
-from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates, stored_study
+from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates
 
-ROOT = Path(__file__).resolve().parents[1]
 DROP = 0.1  # ρgWd², as in fem_rate_terms.py
+START = 0.5  # d: the drop from the initial state's force is the start-up, not a renewal
 PHI0, DISTANCE, DT_PER_H = 0.63, 6.0, 0.25
 PLATE = {"plate.depth": 0.004096, "plate.speed": 0.009}  # 16 grains deep, the paper's Froude number
 A_PUBLISHED = 0.48
@@ -67,10 +63,14 @@ VARIANTS = {
     "p1-A/100": Variant("nonlocal, vertex fluidity, A/100", "nonlocal", {"material.nonlocal_A": 0.0048}, "A-0.0048"),
     **{f"p1-A/100-h{h:g}": Variant("nonlocal, vertex fluidity, A/100", "nonlocal",
                                    {"material.nonlocal_A": 0.0048}, "A-0.0048-fine", h=h) for h in (0.07, 0.05)},
+    "p1-A": Variant("nonlocal, vertex fluidity, A = 0.48", "nonlocal", {"material.nonlocal_A": A_PUBLISHED}, "A-0.48"),
     "dg-A/100": Variant("nonlocal, P1-DG fluidity, A/100", "nonlocal", _dg(0.0048), "DG-A-0.0048"),
     "dg-A/100-12d": Variant("nonlocal, P1-DG fluidity, A/100, 12 d", "nonlocal", _dg(0.0048), "DG-A-0.0048-12d",
                             distance=12.0),
     "dg-A/10": Variant("nonlocal, P1-DG fluidity, A/10", "nonlocal", _dg(0.048), "DG-A-0.048"),
+    "dg-A/10-12d": Variant("nonlocal, P1-DG fluidity, A/10, 12 d", "nonlocal", _dg(0.048), "DG-A-0.048-12d",
+                           distance=12.0),
+    "dg-A/3": Variant("nonlocal, P1-DG fluidity, A/3", "nonlocal", _dg(0.16), "DG-A-0.16"),
     "dg-A": Variant("nonlocal, P1-DG fluidity, A = 0.48", "nonlocal", _dg(A_PUBLISHED), "DG-A-0.48"),
 }
 
@@ -104,9 +104,9 @@ def markdown(rows, meta):
     L = [f"The plow as the flow rule's length vanishes ({meta['mode']} mode, `{meta['command']}`): the paper's law on "
          f"the 16-grain plate, φ0 = {PHI0}, fixed top, Δt = {DT_PER_H:g} h, {DISTANCE:g} d unless given. ξ_band: ξ in the band, "
          f"scaled from its value at A = {A_PUBLISHED} ({XI_BAND_PUBLISHED} d). Drops: falls of the force by ≥ {DROP:g} "
-         "ρgWd² over the whole record; ⟨F⟩, σ_F (each half), ΔL, w and the dense share over the second half. Forces in "
+         f"ρgWd² after the start-up (x > {START:g} d); ⟨F⟩, σ_F (each half), ΔL, w and the dense share over the second half. Forces in "
          "ρgWd², lengths in d.", "",
-         "| variant | h/d | ξ_band/h | w/h | drops (mean size) | ⟨F⟩ | σ_F (halves) | ΔL | dense share [min, max] | CPU s |",
+         "| variant | h/d | ξ_band/h | w/h | renewals: drops at x/d (mean size) | ⟨F⟩ | σ_F (halves) | ΔL | dense share [min, max] | CPU s |",
          "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         v, e = VARIANTS[r["variant"]], r["events"]
@@ -114,9 +114,10 @@ def markdown(rows, meta):
               else f"steady ({r['n_crossings']} crossings)")
         ds = r.get("dense_share")
         share = f"{ds[0]:.3f} [{ds[1]:.3f}, {ds[2]:.3f}]" if ds else "—"
-        size = f" ({np.mean(e['drops_size']):.2f})" if e["n_drops"] else ""
+        later = [(x, z) for x, z in zip(e["drops_x"], e["drops_size"]) if x > START]
+        renewals = (", ".join(f"{x:.2f}" for x, _ in later) + f" ({np.mean([z for _, z in later]):.2f})") if later else "none"
         L.append(f"| {v.label} | {r['h']:g} | {xi_band(v) / r['h']:.3g} | {r['band_width'] / r['h']:.2f} | "
-                 f"{e['n_drops']}{size} | {r['F_mean']:.3f} | {r['sigma_F']:.4f} "
+                 f"{renewals} | {r['F_mean']:.3f} | {r['sigma_F']:.4f} "
                  f"({', '.join(f'{s:.4f}' for s in half_window_sigma(r)) or '—'}) | {dl} | {share} | {r['cpu_s']:.0f} |")
     if any("reused_from" in r for r in rows):
         L += ["", "Runs taken from the fem_mesh_convergence studies (--reuse):", ""]
@@ -149,34 +150,9 @@ def figure(rows, meta, path):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="the local law and the nonlocal law at A/100 (vertex and P1-DG fluidity), h = 0.14 d, 16 steps")
-    ap.add_argument("--variants", nargs="+", choices=tuple(VARIANTS), default=None)
-    ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
-    ap.add_argument("--reuse", action="store_true", help="take the runs from the fem_mesh_convergence study jsons")
-    ap.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
-    a = ap.parse_args(argv)
-    if a.jobs < 1:
-        ap.error(f"--jobs must be >= 1, got {a.jobs}")
-    if a.quick and a.reuse:
-        ap.error("--reuse takes the full runs; it does not go with --quick")
-    stem = "fem_xi_limit" + ("_quick" if a.quick else "")
-    if a.replot:
-        old = stored_study(ap, stem)
-        variant_runs.write(stem, old["meta"], old["runs"], markdown, figure)
-        return
-    names = a.variants or (["local", "p1-A/100", "dg-A/100"] if a.quick else list(VARIANTS))
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                            text=True).stdout.strip()
-    cmd = "python validation/fem_xi_limit.py" + (" --quick" if a.quick else "") + (
-        f" --variants {' '.join(names)}" if a.variants else "") + (" --reuse" if a.reuse else "")
-    meta = {"mode": "quick" if a.quick else "default", "command": cmd, "dt_per_h": DT_PER_H, "drop": DROP,
-            "commit": commit, "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
-    if a.reuse:
-        rows = [reused(n) for n in names]
-    else:
-        rows = variant_runs.run_all(run_variant, names, a.quick, a.jobs)
-    variant_runs.write(stem, meta, variant_runs.finish(rows, DROP), markdown, figure)
+    variant_runs.main(__file__, __doc__, "the local law and the nonlocal law at A/100 (vertex and P1-DG fluidity), "
+                      "h = 0.14 d, 16 steps", VARIANTS, ["local", "p1-A/100", "dg-A/100"], run_variant, reused,
+                      markdown, figure, DROP, extra_meta=lambda a: {"dt_per_h": DT_PER_H}, argv=argv)
 
 
 if __name__ == "__main__":

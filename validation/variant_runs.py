@@ -8,7 +8,10 @@ its json, table and figure under docs/figures (``write``).
 
 from __future__ import annotations
 
+import argparse
 import json
+import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -16,8 +19,10 @@ import numpy as np
 from csplow import analysis
 
 import parallel  # validation/parallel.py, beside this script
+from fem_mesh_convergence import stored_study
 
-FIG = Path(__file__).resolve().parents[1] / "docs" / "figures"
+ROOT = Path(__file__).resolve().parents[1]
+FIG = ROOT / "docs" / "figures"
 NOT_USED = ("profile", "w_steps", "theta_deg")  # per-step fields of fem_mesh_convergence's rows
 
 
@@ -103,3 +108,41 @@ def write(stem, meta, rows, markdown, figure, with_figure=True):
     print(md)
     if with_figure:
         figure(rows, meta, FIG / f"{stem}.png")
+
+
+def main(script, doc, quick_help, variants, quick_names, run_variant, reused_run, markdown, figure, drop,
+         extra_meta=None, annotate=None, argv=None):
+    """The command line every variant study has: ``[--quick] [--variants ...] [--jobs N] [--reuse] [--replot]``.
+
+    ``script``: the study's file name (its outputs are docs/figures/<stem>[_quick].*); ``quick_names``:
+    the variants of --quick; ``run_variant(name, quick)`` runs one, ``reused_run(name)`` takes it from its
+    fem_mesh_convergence json; ``extra_meta(args)``: the study's own settings for its meta; ``annotate(rows,
+    meta, args)``: what the study adds to the timed rows before they are written."""
+    ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help=quick_help)
+    ap.add_argument("--variants", nargs="+", choices=tuple(variants), default=None)
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
+    ap.add_argument("--reuse", action="store_true", help="take the runs from the fem_mesh_convergence study jsons")
+    ap.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
+    a = ap.parse_args(argv)
+    if a.jobs < 1:
+        ap.error(f"--jobs must be >= 1, got {a.jobs}")
+    if a.quick and a.reuse:
+        ap.error("--reuse takes the full runs; it does not go with --quick")
+    stem = Path(script).stem + ("_quick" if a.quick else "")
+    if a.replot:
+        old = stored_study(ap, stem)
+        write(stem, old["meta"], old["runs"], markdown, figure)
+        return
+    names = a.variants or (quick_names if a.quick else list(variants))
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                            text=True).stdout.strip()
+    cmd = f"python validation/{Path(script).name}" + (" --quick" if a.quick else "") + (
+        f" --variants {' '.join(names)}" if a.variants else "") + (" --reuse" if a.reuse else "")
+    meta = {"mode": "quick" if a.quick else "default", "command": cmd, **(extra_meta(a) if extra_meta else {}),
+            "drop": drop, "commit": commit, "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
+    rows = [reused_run(n) for n in names] if a.reuse else run_all(run_variant, names, a.quick, a.jobs)
+    rows = finish(rows, drop)
+    if annotate is not None:
+        annotate(rows, meta, a)
+    write(stem, meta, rows, markdown, figure)

@@ -231,9 +231,12 @@ class FluidityDG(Fluidity):
     >>> m = MeshTri.init_tensor(np.linspace(0, 1, 9), np.linspace(0, 1, 9))
     >>> D = Discretisation(m)
     >>> law = Law(0.4, 0.7, 0.3, 0.6, 0.0, 0.0, c_I=0.01)
-    >>> fl = FluidityDG(D, law, A=0.5, grain_ratio=0.05, g_min=1e-6)
-    >>> g = fl.update(np.full((D.nel, D.nq), 2.0), np.ones((D.nel, D.nq)), np.full(D.nel, 0.6))
-    >>> bool(np.allclose(2.0 / (g + fl.g_min), law.mu_eff(0.6, 0.02), rtol=1e-6))
+    >>> gd = np.zeros((D.nel, D.nq)); gd[37] = 2.0     # one element sheared, ξ = 10⁻⁵ d ≪ h
+    >>> fl = FluidityDG(D, law, A=1e-4, grain_ratio=0.05, g_min=1e-6)
+    >>> g = fl.update(gd, np.ones_like(gd), np.full(D.nel, 0.6))
+    >>> bool(np.allclose(2.0 / (g[37] + fl.g_min), law.mu_eff(0.6, 0.02), rtol=1e-6))   # its own local law
+    True
+    >>> bool(np.delete(g, 37, axis=0).max() < 1e-3 * g[37].mean())                     # and no neighbour's
     True
     """
 
