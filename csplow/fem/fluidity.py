@@ -156,7 +156,7 @@ class Fluidity:
 
         return self._newton(g, residual, scale, jacobian)
 
-    def _lu_solve(self, J, b):
+    def _linear_solve(self, J, b):
         return splu(J.tocsc()).solve(b)
 
     def _newton(self, g, residual, scale, jacobian):
@@ -168,7 +168,7 @@ class Fluidity:
             nF = np.linalg.norm(F)
             if nF <= self.tol * scale(g, aux) + 1e-300:
                 break
-            dg = self._lu_solve(jacobian(g, aux), -F)
+            dg = self._linear_solve(jacobian(g, aux), -F)
             lam = 1.0
             while True:
                 g_new = np.maximum(g + lam * dg, 0.0)
@@ -216,8 +216,9 @@ class FluidityDG(Fluidity):
         a_IP(g, v) + Σ_K ∫_K c(μ) (g − g_loc(μ, p, φ)) v = 0   for all v in P1-DG,   μ = γ̇/(g + g_min),
         a_IP(g, v) = Σ_K ∫_K ∇g·∇v − Σ_F ∫_F ({∇g}·n [v] + {∇v}·n [g] − σ_F [g][v]),
 
-    with natural (no-flux) boundaries and σ = ``penalty`` |F|/min|K±| on each interior facet F. As c = 1/ξ² → ∞ the element's g is the
-    c-weighted projection of g_loc onto its own linear functions: no neighbour enters. Where ξ is resolved
+    with natural (no-flux) boundaries and σ_F = ``penalty`` |F|/min|K±| on each interior facet F. As
+    c = 1/ξ² → ∞ the element's g is the c-weighted projection of g_loc onto its own linear functions: no
+    neighbour enters. Where ξ is resolved
     it converges to the same solution as the vertex fluidity (second order in the strip test,
     tests/fem/test_fluidity.py). g ≥ 0 is kept by clipping the element-vertex values (a linear function
     with non-negative vertex values is non-negative), not by an M-matrix. Each update takes at most
@@ -284,7 +285,7 @@ class FluidityDG(Fluidity):
         self.g = None
         self.newton_iterations = 0
 
-    def _lu_solve(self, J, b):
+    def _linear_solve(self, J, b):
         # GMRES preconditioned by J's own 3x3 element blocks: where ξ < h the coupling c = 1/ξ² makes the
         # blocks dominate and a few iterations do; a direct solve (minimum degree on A^T + A: the matrix is
         # symmetric in structure) where they do not
@@ -301,7 +302,6 @@ class FluidityDG(Fluidity):
         x, info = gmres(J, b, rtol=1e-10, atol=0.0, restart=60, maxiter=3,
                         M=LinearOperator(J.shape, prec, dtype=float))
         if info == 0:
-            self.krylov_solves = getattr(self, "krylov_solves", 0) + 1
             return x
         return splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A").solve(b)
 
