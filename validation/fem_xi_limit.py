@@ -75,6 +75,10 @@ VARIANTS = {
 }
 
 
+# the first 6 d of the 12 d runs (the same run, stopped earlier: the quick mode's P1-DG variant)
+SIX_D_PREFIXES = ("dg-A/100", "dg-A/10")
+
+
 def xi_band(v):
     """ξ in the band (d), scaled from the published A's measured value; 0 for the local law."""
     return XI_BAND_PUBLISHED * v.overrides.get("material.nonlocal_A", A_PUBLISHED) / A_PUBLISHED if v.law == "nonlocal" else 0.0
@@ -132,7 +136,7 @@ def figure(rows, meta, path):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(1, 2, figsize=(13, 7), gridspec_kw={"width_ratios": [2.2, 1]})
-    variant_runs.force_records(ax[0], rows, lambda r: VARIANTS[r["variant"]].label + f", h = {r['h']:g} d", DROP, 0.8)
+    variant_runs.force_records(ax[0], rows, lambda r: VARIANTS[r["variant"]].label + f", h = {r['h']:g} d", DROP, 1.2)
     ax[0].set_xlim(right=max(np.asarray(r["x_d"])[-1] for r in rows) * 1.6)
     a = ax[1]
     for k, r in enumerate(rows):
@@ -152,7 +156,8 @@ def figure(rows, meta, path):
 def main(argv=None):
     variant_runs.main(__file__, __doc__, "the local law and the nonlocal law at A/100 (vertex and P1-DG fluidity), "
                       "h = 0.14 d, 16 steps", VARIANTS, ["local", "p1-A/100", "dg-A/100"], run_variant, reused,
-                      markdown, figure, DROP, extra_meta=lambda a: {"dt_per_h": DT_PER_H}, argv=argv)
+                      markdown, figure, DROP, extra_meta=lambda a: {"dt_per_h": DT_PER_H}, argv=argv,
+                      default_names=[n for n in VARIANTS if n not in SIX_D_PREFIXES])
 
 
 if __name__ == "__main__":

@@ -111,11 +111,11 @@ def write(stem, meta, rows, markdown, figure, with_figure=True):
 
 
 def main(script, doc, quick_help, variants, quick_names, run_variant, reused_run, markdown, figure, drop,
-         extra_meta=None, annotate=None, argv=None):
+         extra_meta=None, annotate=None, argv=None, default_names=None):
     """The command line every variant study has: ``[--quick] [--variants ...] [--jobs N] [--reuse] [--replot]``.
 
     ``script``: the study's file name (its outputs are docs/figures/<stem>[_quick].*); ``quick_names``:
-    the variants of --quick; ``run_variant(name, quick)`` runs one, ``reused_run(name)`` takes it from its
+    the variants of --quick (``default_names``: of a plain run; all of ``variants`` if None); ``run_variant(name, quick)`` runs one, ``reused_run(name)`` takes it from its
     fem_mesh_convergence json; ``extra_meta(args)``: the study's own settings for its meta; ``annotate(rows,
     meta, args)``: what the study adds to the timed rows before they are written."""
     ap = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -134,7 +134,7 @@ def main(script, doc, quick_help, variants, quick_names, run_variant, reused_run
         old = stored_study(ap, stem)
         write(stem, old["meta"], old["runs"], markdown, figure)
         return
-    names = a.variants or (quick_names if a.quick else list(variants))
+    names = a.variants or (quick_names if a.quick else list(default_names or variants))
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True).stdout.strip()
     cmd = f"python validation/{Path(script).name}" + (" --quick" if a.quick else "") + (
