@@ -26,8 +26,6 @@ import json
 from pathlib import Path
 from typing import NamedTuple
 
-import numpy as np
-
 from csplow import load_scene
 from csplow.fem.law import RATE_TERMS
 
@@ -158,22 +156,11 @@ def markdown(rows, meta):
         for e in meta["intermittency"]:
             L.append(f"| {e['phi0']:g} | {e['h']:g} | {e['distance_d']:g} | {', '.join(f'{x:.2f}' for x in e['drops_x']) or 'none'} | "
                      f"{e['quiet_from_d']:.2f}, {'≥ ' if e['quiet_open'] else ''}{e['quiet_d']:.2f} |")
-    if any("reused_from" in r for r in rows):
-        L += ["", "Runs taken from the fem_mesh_convergence studies (--reuse):", ""]
-        L += [f"- {r['variant']}: {r['reused_from']}" for r in rows if "reused_from" in r]
-    return "\n".join(L) + "\n"
+    return "\n".join(L + variant_runs.reuse_footer(rows)) + "\n"
 
 
 def figure(rows, meta, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, 2, figsize=(13, 10), gridspec_kw={"width_ratios": [2.2, 1]})
-    variant_runs.force_records(ax[0], rows, lambda r: VARIANTS[r["variant"]].label, DROP, 0.75)
-    ax[0].set_xlim(right=max(np.asarray(r["x_d"])[-1] for r in rows) * 1.55)
-    a = ax[1]
+    plt, fig, a = variant_runs.records_figure(rows, lambda r: VARIANTS[r["variant"]].label, DROP, 0.75, (13, 10), 1.55)
     for k, r in enumerate(rows):
         e, (dmu, a_psi) = r["events"], r["rate_sensitivity"]
         q = e["quiet_d"]

@@ -123,22 +123,12 @@ def markdown(rows, meta):
         L.append(f"| {v.label} | {r['h']:g} | {xi_band(v) / r['h']:.3g} | {r['band_width'] / r['h']:.2f} | "
                  f"{renewals} | {r['F_mean']:.3f} | {r['sigma_F']:.4f} "
                  f"({', '.join(f'{s:.4f}' for s in half_window_sigma(r)) or '—'}) | {dl} | {share} | {r['cpu_s']:.0f} |")
-    if any("reused_from" in r for r in rows):
-        L += ["", "Runs taken from the fem_mesh_convergence studies (--reuse):", ""]
-        L += [f"- {r['variant']}: {r['reused_from']}" for r in rows if "reused_from" in r]
-    return "\n".join(L) + "\n"
+    return "\n".join(L + variant_runs.reuse_footer(rows)) + "\n"
 
 
 def figure(rows, meta, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, 2, figsize=(13, 7), gridspec_kw={"width_ratios": [2.2, 1]})
-    variant_runs.force_records(ax[0], rows, lambda r: VARIANTS[r["variant"]].label + f", h = {r['h']:g} d", DROP, 1.2)
-    ax[0].set_xlim(right=max(np.asarray(r["x_d"])[-1] for r in rows) * 1.6)
-    a = ax[1]
+    plt, fig, a = variant_runs.records_figure(rows, lambda r: VARIANTS[r["variant"]].label + f", h = {r['h']:g} d",
+                                              DROP, 1.2, (13, 7), 1.6)
     for k, r in enumerate(rows):
         a.plot(r["band_width"] / r["h"], max(r["sigma_F"], 1e-5), "o", color=f"C{k % 10}", ms=7)
         a.annotate(r["variant"], (r["band_width"] / r["h"], max(r["sigma_F"], 1e-5)), textcoords="offset points",

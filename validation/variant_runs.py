@@ -84,6 +84,28 @@ def finish(rows, drop):
     return rows
 
 
+def reuse_footer(rows):
+    """The table's closing lines: which study json each reused run came from."""
+    if not any("reused_from" in r for r in rows):
+        return []
+    return ["", "Runs taken from the fem_mesh_convergence studies (--reuse):", ""] + [
+        f"- {r['variant']}: {r['reused_from']}" for r in rows if "reused_from" in r]
+
+
+def records_figure(rows, label, drop, step, figsize, room):
+    """A two-panel figure whose left panel is ``force_records`` (x axis widened by ``room`` for the labels);
+    returns (plt, fig, right axis)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=figsize, gridspec_kw={"width_ratios": [2.2, 1]})
+    force_records(ax[0], rows, label, drop, step)
+    ax[0].set_xlim(right=max(np.asarray(r["x_d"])[-1] for r in rows) * room)
+    return plt, fig, ax[1]
+
+
 def force_records(a, rows, label, drop, step):
     """Panel: each record's F − ⟨F⟩, offset by ``step`` per run, its drops marked and ``label(row)`` beside it."""
     for k, r in enumerate(rows):
