@@ -61,9 +61,7 @@ class Fluidity:
         from skfem import Basis, BilinearForm, ElementTriP1
         from skfem.helpers import dot, grad
 
-        self.disc, self.law = disc, law
-        self.A, self.eps, self.g_min = float(A), float(grain_ratio), float(g_min)
-        self.tol, self.max_newton = tol, max_newton
+        self._set_problem(disc, law, A, grain_ratio, g_min, tol, max_newton)
         mesh = disc.mesh
         self.basis = Basis(mesh, ElementTriP1(), quadrature=disc.ub.quadrature)
 
@@ -78,7 +76,13 @@ class Fluidity:
         self.m = np.bincount(t.ravel(), weights=np.repeat(disc.area[None, :] / 3.0, 3, axis=0).ravel(),
                              minlength=mesh.p.shape[1])
         self.nv = mesh.p.shape[1]
-        self.g = None  # nodal fluidity, kept as the next warm start
+
+    def _set_problem(self, disc, law, A, grain_ratio, g_min, tol, max_newton):
+        """What both discretisations of g hold: the law, A, d_g/d, the floor, Newton's settings and state."""
+        self.disc, self.law = disc, law
+        self.A, self.eps, self.g_min = float(A), float(grain_ratio), float(g_min)
+        self.tol, self.max_newton = tol, max_newton
+        self.g = None  # the last fluidity (dofs), kept as the next warm start
         self.newton_iterations = 0
 
     # -- nodal helpers --------------------------------------------------------------------------
@@ -224,7 +228,7 @@ class FluidityDG(Fluidity):
     with non-negative vertex values is non-negative), not by an M-matrix. Each update takes at most
     ``max_newton`` = 15 Newton steps from the last g (ALG2 updates g every 10 of its iterations, so the
     Newton solve continues across updates): on the plow's initial state at A/100 that changes the band
-    width by 0.3 % and the force by 0.2 % against 50 steps, at 0.6 of the cost.
+    width by 0.3 % and the force by 0.2 % against 50 steps.
 
     >>> from skfem import MeshTri
     >>> from csplow.fem.discrete import Discretisation
@@ -245,9 +249,7 @@ class FluidityDG(Fluidity):
         from skfem import Basis, BilinearForm, ElementTriP1DG, InteriorFacetBasis, asm
         from skfem.helpers import dot, grad, jump
 
-        self.disc, self.law = disc, law
-        self.A, self.eps, self.g_min = float(A), float(grain_ratio), float(g_min)
-        self.tol, self.max_newton = tol, max_newton
+        self._set_problem(disc, law, A, grain_ratio, g_min, tol, max_newton)
         mesh = disc.mesh
         e = ElementTriP1DG()
         self.basis = Basis(mesh, e, quadrature=disc.ub.quadrature)
@@ -282,8 +284,6 @@ class FluidityDG(Fluidity):
         self._K_blocks = np.asarray(self.K[rows, cols]).reshape(-1, 3, 3)
         self.N = self.basis.N
         self.t = mesh.t
-        self.g = None
-        self.newton_iterations = 0
 
     def _linear_solve(self, J, b):
         # GMRES preconditioned by J's own 3x3 element blocks: where ξ < h the coupling c = 1/ξ² makes the
