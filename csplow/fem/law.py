@@ -44,10 +44,6 @@ class Law:
         return cls(m.mu_s, m.mu_2, m.I0, m.phi_c, m.dilatancy_K, a if in_mu else 0.0,
                    v * m.grain_diameter / (d * np.sqrt(g * d)), a_psi=a if in_psi else 0.0)
 
-    @property
-    def rate_independent(self) -> bool:
-        return self.mu_2 == self.mu_s and self.a == 0.0 and self.a_psi == 0.0
-
     def inertial(self, gamma_dot, p):
         """I = c_I gamma_dot / sqrt(p) (p > 0 assumed clamped by the caller)."""
         return self.c_I * gamma_dot / np.sqrt(p)
