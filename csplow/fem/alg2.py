@@ -175,6 +175,31 @@ class ALG2:
         # so each step is a convex problem (converges); they are relaxed towards the new pressure
         # after the step. Used by the time-dependent plow; quasi-static checks relax inside.
         self.lag_pressure = False
+        self.inertia = None  # set_inertia: (coefficient, dt, M_ref)
+
+    def set_inertia(self, coefficient, dt, phi_ref):
+        """Add the material's inertia, ``coefficient`` φ Du/Dt with Du/Dt = (u − uⁿ)/dt + (uⁿ·∇)uⁿ in the
+        plate's frame (backward Euler, the convection lagged), to every later :meth:`solve`.
+
+        In the units of the plow (d, v, ρ_s g d) the density of the bed is φ and the acceleration's scale
+        v²/d, so the physical coefficient is the Froude number squared, Fr² = v²/(g d). The factorised
+        block holds the mass of the packing ``phi_ref``; the step's own φ enters through the load
+        (exact at convergence). uⁿ is the state's velocity when :meth:`solve` is called, i.e. the
+        previous step's: the mesh must stay fixed in the plate frame (the fixed top).
+        """
+        D = self.pb.disc
+        c = float(coefficient)
+        M_ref = D.mass_matrix(np.full((D.nel, D.nq), c * phi_ref))
+        self.solver = SaddleSolver((self.A + M_ref / dt).tocsr(), D.B, self.pb.dirichlet, refinement=0)
+        self.inertia = (c, float(dt), M_ref)
+
+    def _inertia_terms(self, phi_el, u_n):
+        """(M_phi / dt, load) of the step: M_phi (u − uⁿ)/dt + C(uⁿ) = M_phi/dt @ u − load."""
+        c, dt, _ = self.inertia
+        D = self.pb.disc
+        m_q = np.repeat((c * phi_el)[:, None], D.nq, axis=1)
+        M_dt = D.mass_matrix(m_q) / dt
+        return M_dt, M_dt @ u_n - D.convection_load(u_n, m_q)
 
     def initial_state(self):
         D, pb = self.pb.disc, self.pb
@@ -212,6 +237,17 @@ class ALG2:
         swb = np.sqrt(pb.plate_w)
         srb = np.sqrt(self.rb)
         nqp = D.nel * D.nq
+        if self.inertia is not None:
+            # the inertial force M_phi (u − uⁿ)/dt + C(uⁿ) acts like a body force: the factorised block
+            # holds M_ref/dt, the rest is lagged by one iteration
+            M_dt, load_n = self._inertia_terms(phi_el, u.copy())
+            dM_dt = M_dt - self.inertia[2] / self.inertia[1]
+
+            def f_eff(u_):
+                return f_body - (M_dt @ u_ - load_n)
+        else:
+            def f_eff(u_):
+                return f_body
 
         def pack(q_, lam_, py_, lb_, sb_):
             return np.concatenate([(lam_ * sw / sr).ravel(), (q_ * sw * sr).ravel(), (py_ * sw).ravel(),
@@ -233,6 +269,8 @@ class ALG2:
         for it in range(1, self.max_iter + 1):
             t0 = time.perf_counter()
             rhs = f_body + D.stress_load(r * q - lam)
+            if self.inertia is not None:
+                rhs = rhs + load_n - dM_dt @ u
             if mu_w > 0:
                 rhs = rhs + pb.plate_uzT_w @ (self.rb * s_b - lam_b).ravel()
             if dilatancy and law.K > 0:
@@ -282,7 +320,7 @@ class ALG2:
             if it % 10 == 0 or it == self.max_iter:
                 res = np.sqrt(np.sum(D.w * ((s_u - q) ** 2).sum(0))) / max(
                     np.sqrt(np.sum(D.w * (s_u**2).sum(0))), 1e-30)
-                Fx, Fz = self.force(u, p, q, lam, f_body)
+                Fx, Fz = self.force(u, p, q, lam, f_eff(u))
                 F_hist.append(Fx)
                 dF = 5.0 * abs(F_hist[-1] - F_hist[-2]) / max(abs(Fx), 1e-30) if len(F_hist) > 1 else np.inf
                 hist.append((it, res, dF, Fx))
@@ -301,10 +339,10 @@ class ALG2:
                 sxx = lam[0][pb.plate_elem].mean(axis=1)[:, None] / SQ2
                 pn = (1.0 - w_) * pn + w_ * np.maximum(pe - sxx, 0.0)
         state = {"u": u, "p": p, "q": q, "lam": lam, "lam_b": lam_b, "s_b": s_b, "gd": gd, "py": py, "pn": pn,
-                 "g": g_q}
-        Fx, Fz = self.force(u, p, q, lam, f_body)
+                 "g": g_q, "inertia_load": f_body - f_eff(u)}
+        Fx, Fz = self.force(u, p, q, lam, f_eff(u))
         info = {"converged": converged, "iterations": it, "history": hist, "F_x": Fx, "F_z": Fz,
-                "F_x_toe": self.force(u, p, q, lam, f_body, toe=True)[0],
+                "F_x_toe": self.force(u, p, q, lam, f_eff(u), toe=True)[0],
                 "t_solve": t_solve, "t_pointwise": t_point,
                 "fluidity_newton": (fl.newton_iterations - newton0) if fl is not None else 0}
         return state, info

@@ -44,6 +44,7 @@ class Discretisation:
         V = np.stack([np.asarray(ub.basis[i][0]) for i in range(nb)], axis=-1)  # (2, nel, nq, nb)
         dxx, dxz, dzx, dzz = G[0, 0], G[0, 1], G[1, 0], G[1, 1]
         self.S = np.stack([SQ2 * 0.5 * (dxx - dzz), SQ2 * 0.5 * (dxz + dzx)])
+        self.V, self.G = V, G  # basis values and gradients: the inertia's mass and convection
         self.Dv = dxx + dzz
         self.P = np.stack([np.asarray(pb.basis[k][0]) for k in range(pb.Nbfun)], axis=-1)
         self.w = ub.dx
@@ -91,6 +92,32 @@ class Discretisation:
         K = self._Kpat.copy()
         K.data = np.bincount(self._Kmap, weights=Ke.ravel(), minlength=K.nnz)
         return K
+
+    def mass_matrix(self, m_q: np.ndarray) -> sp.csr_matrix:
+        """M[i, j] = int m v_i . v_j, the density m given at quadrature points (nel, nq).
+
+        With the default 6-point rule (exact to degree 4) the bubble-bubble entries (degree 6) are
+        under-integrated; the inertia only ever adds M to the augmented viscous block, which is definite.
+
+        >>> from csplow.fem.mesh import rectangle_mesh
+        >>> D = Discretisation(rectangle_mesh(3, 2))
+        >>> u = np.zeros(D.nu); u[D.ub.nodal_dofs[0]] = 1.0; u[D.ub.facet_dofs[0]] = 1.0  # u = e_x
+        >>> bool(np.isclose(u @ D.mass_matrix(np.ones((D.nel, D.nq))) @ u, D.area.sum()))
+        True
+        """
+        Me = np.einsum("eq,ceqi,ceqj->eij", m_q * self.w, self.V, self.V, optimize=True)
+        M = self._Kpat.copy()
+        M.data = np.bincount(self._Kmap, weights=Me.ravel(), minlength=M.nnz)
+        return M
+
+    def convection_load(self, u: np.ndarray, m_q: np.ndarray) -> np.ndarray:
+        """Vector int m ((u . grad) u) . v_i: the convective acceleration of the velocity ``u``."""
+        ue = u[self.udofs]  # (nel, nb)
+        uq = np.einsum("ceqi,ei->ceq", self.V, ue)
+        gq = np.einsum("cdeqi,ei->cdeq", self.G, ue)  # d u_c / d x_d
+        acc = np.einsum("deq,cdeq->ceq", uq, gq) * (m_q * self.w)
+        le = np.einsum("ceq,ceqi->ei", acc, self.V)
+        return np.bincount(self.udofs.ravel(), weights=le.ravel(), minlength=self.nu)
 
     def body_force(self, fx_el: np.ndarray, fz_el: np.ndarray) -> np.ndarray:
         """Load vector int f . v for f piecewise constant per element."""

@@ -94,6 +94,9 @@ def _settings(scene):
         raise InputError(f"fem: domain depth {H:g} d is above the plate tip; allowed: bed.depth >= plate.depth")
     if f.mesh_h > 0.25 * min(1.0, f.domain_length):
         raise InputError(f"fem.mesh_h = {f.mesh_h:g} is too coarse for the plate; allowed: <= 0.25")
+    if f.inertia > 0 and f.top != "fixed":
+        raise InputError(f"fem.inertia = {f.inertia:g} needs fem.top = 'fixed' (the moving top's mesh moves, and "
+                         "the lagged acceleration is taken at fixed nodes); allowed with 'moving': 0")
     if not f.creep_dilates and f.rheology != "nonlocal":
         raise InputError("fem.creep_dilates = false needs fem.rheology = 'nonlocal' (the local law has no "
                          "creep below its yield threshold); allowed with 'local': true")
@@ -186,6 +189,9 @@ def run(scene, out_dir=None, progress=False, on_step=None):
     # at least MIN_STEPS steps over the drag (the common analysis needs a record, not two points)
     nsteps = max(int(np.ceil(X / f.time_step - 1e-9)), MIN_STEPS)
     dt = X / nsteps if nsteps == MIN_STEPS else f.time_step
+    froude2 = v**2 / (g * d)
+    if f.inertia > 0:  # the march starts from the settled quasi-static state, as the plate starts moving
+        solver.set_inertia(f.inertia * froude2, dt, mat.phi0)
     if f.max_steps:
         nsteps = min(nsteps, f.max_steps)
     out = Path(out_dir) if out_dir is not None else None
@@ -328,7 +334,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         extra={"iterations_per_step": iters, "band_threshold_v": f.band_threshold, "phi_final_range":
                [float(phi.min()), float(phi.max())], "mean_phi_final": float(M_dom / area),
                "force_scale_N": Fscale, "domain_d": [prob.length, prob.depth],
-               "top": f.top, "initial_outer_updates": outer0,
+               "top": f.top, "initial_outer_updates": outer0, "froude_squared": froude2,
+               "inertia_coefficient": f.inertia * froude2,
                "solid_mass_balance_defect": float(abs(M_dom - M_start - M_in + M_out) / M_start), **extra_top},
         files=files,
     )

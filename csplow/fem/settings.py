@@ -40,6 +40,10 @@ SETTINGS: dict[str, Field] = {
                            "yielded material (true), or keeps its volume (false: the dilatancy uses the local law's "
                            "rate mu g_loc <= gamma_dot at the current stress ratio; a probe of what erodes the dense "
                            "bed, docs/localisation.md)"),
+    "inertia": Field(float, 0.0, "", "factor on the bed's inertia rho Du/Dt (rho = phi rho_s; in the plow's units "
+                     "Fr^2 phi Du/Dt, Fr^2 = v^2/(g d)): 0 = quasi-static (the default), 1 = the physical inertia, "
+                     "> 1 exaggerates it (a probe of what renewal would need, docs/localisation.md); backward Euler "
+                     "in the plate frame with the convection lagged; needs top = 'fixed'", low=0.0, high=1e4),
     "rate_terms": Field(str, "both", "", "where the rate term a I of phi_eq(I) = phi_c - a I acts: 'both' (the "
                         "law: mu_eff = mu(I) + K (phi - phi_eq(I)), tan psi = K (phi - phi_eq(I))), 'friction' (only the "
                         "rate strengthening K a I in mu_eff; the dilatancy drives phi to phi_c) or 'dilatancy' (only the "

@@ -61,6 +61,8 @@ def test_bad_setting_is_input_error():
     # a setting that only means something with another: refused before anything runs or is written
     with pytest.raises(InputError, match="fem.creep_dilates = false needs fem.rheology = 'nonlocal'"):
         run(sc.with_values({"fem.creep_dilates": False}), out_dir=None)
+    with pytest.raises(InputError, match="fem.inertia = 1 needs fem.top = 'fixed'"):
+        run(sc.with_values({"fem.inertia": 1.0, "fem.top": "moving"}), out_dir=None)
 
 
 def test_unconverged_step_raises():
