@@ -70,6 +70,8 @@ VARIANTS = {
     "dg-A/10": Variant("nonlocal, P1-DG fluidity, A/10", "nonlocal", _dg(0.048), "DG-A-0.048"),
     "dg-A/10-12d": Variant("nonlocal, P1-DG fluidity, A/10, 12 d", "nonlocal", _dg(0.048), "DG-A-0.048-12d",
                            distance=12.0),
+    **{f"dg-A/10-h{h:g}": Variant("nonlocal, P1-DG fluidity, A/10", "nonlocal", _dg(0.048), "DG-A-0.048-fine", h=h)
+       for h in (0.07, 0.05)},
     "dg-A/3": Variant("nonlocal, P1-DG fluidity, A/3", "nonlocal", _dg(0.16), "DG-A-0.16"),
     "dg-A": Variant("nonlocal, P1-DG fluidity, A = 0.48", "nonlocal", _dg(A_PUBLISHED), "DG-A-0.48"),
 }
@@ -84,8 +86,8 @@ def xi_band(v):
     return XI_BAND_PUBLISHED * v.overrides.get("material.nonlocal_A", A_PUBLISHED) / A_PUBLISHED if v.law == "nonlocal" else 0.0
 
 
-def run_variant(name, quick):
-    v = VARIANTS[name]
+def run_variant(name, quick, variants=VARIANTS):
+    v = variants[name]
     h = 0.14 if quick else v.h
     max_steps, initial_outer = (16, 4) if quick else (0, None)
     row = one("paper-bulk", PHI0, h, v.law, v.filter_length, v.distance, DT_PER_H * h, max_steps, initial_outer,
@@ -94,9 +96,9 @@ def run_variant(name, quick):
     return row
 
 
-def reused(name):
+def reused(name, variants=VARIANTS):
     """The variant's run from its fem_mesh_convergence study, after checking that it was run as this study runs."""
-    v = VARIANTS[name]
+    v = variants[name]
     want = {"scene": "paper-bulk", "top": "fixed", "distance_d": v.distance, "dt_per_h": DT_PER_H,
             "overrides": variant_runs.as_floats({**PLATE, **v.overrides})}
     return variant_runs.reused(name, v.tag, want, lambda r: (r["phi0"] == PHI0 and r["h"] == v.h and r["law"] == v.law
@@ -104,8 +106,8 @@ def reused(name):
                                f"{v.law} run at φ0 = {PHI0}, h = {v.h}")
 
 
-def markdown(rows, meta):
-    L = [f"The plow as the flow rule's length vanishes ({meta['mode']} mode, `{meta['command']}`): the paper's law on "
+def markdown(rows, meta, variants=VARIANTS, subject="The plow as the flow rule's length vanishes"):
+    L = [f"{subject} ({meta['mode']} mode, `{meta['command']}`): the paper's law on "
          f"the 16-grain plate, φ0 = {PHI0}, fixed top, Δt = {DT_PER_H:g} h, {DISTANCE:g} d unless given. ξ_band: ξ in the band, "
          f"scaled from its value at A = {A_PUBLISHED} ({XI_BAND_PUBLISHED} d). Drops: falls of the force by ≥ {DROP:g} "
          f"ρgWd² after the start-up (x > {START:g} d); ⟨F⟩, σ_F (each half), ΔL, w and the dense share over the second half. Forces in "
@@ -113,7 +115,7 @@ def markdown(rows, meta):
          "| variant | h/d | ξ_band/h | w/h | renewals: drops at x/d (mean size) | ⟨F⟩ | σ_F (halves) | ΔL | dense share [min, max] | CPU s |",
          "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        v, e = VARIANTS[r["variant"]], r["events"]
+        v, e = variants[r["variant"]], r["events"]
         dl = (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in event_spacings(r))})" if oscillates(r)
               else f"steady ({r['n_crossings']} crossings)")
         ds = r.get("dense_share")
@@ -126,8 +128,8 @@ def markdown(rows, meta):
     return "\n".join(L + variant_runs.reuse_footer(rows)) + "\n"
 
 
-def figure(rows, meta, path):
-    plt, fig, a = variant_runs.records_figure(rows, lambda r: VARIANTS[r["variant"]].label + f", h = {r['h']:g} d",
+def figure(rows, meta, path, variants=VARIANTS, subject="the flow rule as its length vanishes"):
+    plt, fig, a = variant_runs.records_figure(rows, lambda r: variants[r["variant"]].label + f", h = {r['h']:g} d",
                                               DROP, 1.2, (13, 7), 1.6)
     for k, r in enumerate(rows):
         a.plot(r["band_width"] / r["h"], max(r["sigma_F"], 1e-5), "o", color=f"C{k % 10}", ms=7)
@@ -137,7 +139,7 @@ def figure(rows, meta, path):
     a.set_xlabel("band width in elements, w/h")
     a.set_ylabel("σ_F (second half) / ρgWd²")
     a.set_title("(b) the events and the band's width in elements")
-    fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, φ0 = {PHI0}, Δt = h/4: the flow rule as its length vanishes")
+    fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, φ0 = {PHI0}, Δt = h/4: {subject}")
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
