@@ -138,3 +138,22 @@ def test_fem_xi_limit_quick_gives_the_local_band_back_with_the_discontinuous_flu
     w = {k: r["band_width"] for k, r in runs.items()}
     assert w["dg-A/100"] < 1.5 * w["local"], w
     assert w["dg-A/100"] < 0.6 * w["p1-A/100"], w
+
+
+def test_fem_inertia_quick_adds_a_small_positive_force():
+    """The local law on the coarse level (16 steps) without and with the physical inertia (Fr² = 0.002): the
+    plate must supply the momentum of the material it sets moving, so the mean force rises, and by less than
+    the convective stress of a band no narrower than one element, Fr² d/h of the weight scale (1.4 % here)."""
+    start = time.time()
+    run_script("validation/fem_inertia.py", "--quick")
+    doc = fresh_json(FIG / "fem_inertia_quick.json", start)
+    runs = {r["variant"]: r for r in doc["runs"]}
+    assert sorted(runs) == ["local", "local-inertia1"]
+    quasi_static, inertial = runs["local"], runs["local-inertia1"]
+    assert quasi_static["complete"] and inertial["complete"]
+    from csplow import load_scene
+
+    sc = load_scene("paper-bulk").with_values({"plate.depth": 0.004096, "plate.speed": 0.009})  # the script's plate
+    froude2, h = sc.plate.speed**2 / (sc.bed.gravity * sc.plate.depth), quasi_static["h"]
+    rise = inertial["F_mean"] / quasi_static["F_mean"] - 1.0
+    assert 0.0 < rise < froude2 / h, rise

@@ -161,7 +161,6 @@ class Discretisation:
         Returns (flux per facet, oriented from facet's element t2f-side convention): an array
         (nfacets,) of int_F u . n_F with n_F the unit normal pointing from ``f2t[0]`` to ``f2t[1]``.
         """
-        m = self.mesh
         if not hasattr(self, "_facet_op"):
             self._facet_op = self._build_facet_flux_operator()
         return self._facet_op @ u
