@@ -36,8 +36,8 @@ VARIANTS = {
     **{f"local-inertia{k:g}": Variant(f"local law, inertia × {k:g}", "local", _inertia(k), f"inertia-local-{k:g}")
        for k in (1, 100)},
     "nonlocal": xl.VARIANTS["p1-A"],
-    **{f"nonlocal-inertia{k:g}": Variant(f"nonlocal, A = 0.48, inertia × {k:g}", "nonlocal", _inertia(k, A_PUBLISHED),
-                                         f"inertia-nonlocal-{k:g}") for k in (1, 100, 500)},
+    **{f"nonlocal-inertia{k:g}": Variant(f"nonlocal, vertex fluidity, A = 0.48, inertia × {k:g}", "nonlocal",
+                                         _inertia(k, A_PUBLISHED), f"inertia-nonlocal-{k:g}") for k in (1, 100, 500)},
 }
 SUBJECT = "the plow with the bed's inertia"
 run_variant = partial(xl.run_variant, variants=VARIANTS)

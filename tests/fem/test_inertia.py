@@ -19,7 +19,8 @@ TOL = 4e-3  # as tests/fem/test_power.py: 4 x the ALG2 tolerance
 
 
 def test_convection_of_a_linear_field_is_its_exact_acceleration():
-    """For u linear, (u·∇)u is linear and both lie in P2: ∫ m (u·∇)u · v must equal M a, a = (u·∇)u, to round-off."""
+    """For u linear, (u·∇)u is linear and both lie in P2: ∫ m (u·∇)u · v must equal M a, a = (u·∇)u,
+    to round-off."""
     mesh = plow_mesh(0.25, 2.0, 1.0, 1.0)
     D = Discretisation(mesh)
     exact = Basis(mesh, ElementVector(ElementTriCCR()), intorder=6)  # its L2 projection is exact on P2+bubble
@@ -50,7 +51,8 @@ def heavy():
 
 def test_balance_closes_with_the_inertial_work(heavy):
     sc, r, steps = heavy
-    assert r.extra["inertia_coefficient"] == pytest.approx(2000.0 * sc.plate.speed**2 / (sc.bed.gravity * sc.plate.depth))
+    froude2 = sc.plate.speed**2 / (sc.bed.gravity * sc.plate.depth)
+    assert r.extra["inertia_coefficient"] == pytest.approx(2000.0 * froude2)
     for b in steps:
         assert abs(b["residual"]) <= TOL * b["plate"], b
     # the term is not negligible: without it the balance fails by far more than the tolerance
