@@ -65,13 +65,16 @@ VARIANTS = {
                                    {"material.nonlocal_A": 0.0048}, "A-0.0048-fine", h=h) for h in (0.07, 0.05)},
     "p1-A": Variant("nonlocal, vertex fluidity, A = 0.48", "nonlocal", {"material.nonlocal_A": A_PUBLISHED}, "A-0.48"),
     "dg-A/100": Variant("nonlocal, P1-DG fluidity, A/100", "nonlocal", _dg(0.0048), "DG-A-0.0048"),
+    "dg-A/100-h0.07": Variant("nonlocal, P1-DG fluidity, A/100", "nonlocal", _dg(0.0048), "DG-A-0.0048-h0.07", h=0.07),
     "dg-A/100-12d": Variant("nonlocal, P1-DG fluidity, A/100, 12 d", "nonlocal", _dg(0.0048), "DG-A-0.0048-12d",
                             distance=12.0),
+    "dg-A/30-12d": Variant("nonlocal, P1-DG fluidity, A/30, 12 d", "nonlocal", _dg(0.016), "DG-A-0.016-12d",
+                           distance=12.0),
     "dg-A/10": Variant("nonlocal, P1-DG fluidity, A/10", "nonlocal", _dg(0.048), "DG-A-0.048"),
     "dg-A/10-12d": Variant("nonlocal, P1-DG fluidity, A/10, 12 d", "nonlocal", _dg(0.048), "DG-A-0.048-12d",
                            distance=12.0),
-    **{f"dg-A/10-h{h:g}": Variant("nonlocal, P1-DG fluidity, A/10", "nonlocal", _dg(0.048), "DG-A-0.048-fine", h=h)
-       for h in (0.07, 0.05)},
+    # refined at a fixed A (the h = 0.05 d level of DG-A-0.048-fine was stopped: not run to the end)
+    "dg-A/10-h0.07": Variant("nonlocal, P1-DG fluidity, A/10", "nonlocal", _dg(0.048), "DG-A-0.048-fine", h=0.07),
     "dg-A/3": Variant("nonlocal, P1-DG fluidity, A/3", "nonlocal", _dg(0.16), "DG-A-0.16"),
     "dg-A": Variant("nonlocal, P1-DG fluidity, A = 0.48", "nonlocal", _dg(A_PUBLISHED), "DG-A-0.48"),
 }
