@@ -338,11 +338,12 @@ class ALG2:
                 pe = py[pb.plate_elem].mean(axis=1)[:, None]
                 sxx = lam[0][pb.plate_elem].mean(axis=1)[:, None] / SQ2
                 pn = (1.0 - w_) * pn + w_ * np.maximum(pe - sxx, 0.0)
+        f_end = f_eff(u)
         state = {"u": u, "p": p, "q": q, "lam": lam, "lam_b": lam_b, "s_b": s_b, "gd": gd, "py": py, "pn": pn,
-                 "g": g_q, "inertia_load": f_body - f_eff(u)}
-        Fx, Fz = self.force(u, p, q, lam, f_eff(u))
+                 "g": g_q, "inertia_load": f_body - f_end}
+        Fx, Fz = self.force(u, p, q, lam, f_end)
         info = {"converged": converged, "iterations": it, "history": hist, "F_x": Fx, "F_z": Fz,
-                "F_x_toe": self.force(u, p, q, lam, f_eff(u), toe=True)[0],
+                "F_x_toe": self.force(u, p, q, lam, f_end, toe=True)[0],
                 "t_solve": t_solve, "t_pointwise": t_point,
                 "fluidity_newton": (fl.newton_iterations - newton0) if fl is not None else 0}
         return state, info

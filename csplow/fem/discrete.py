@@ -93,6 +93,14 @@ class Discretisation:
         K.data = np.bincount(self._Kmap, weights=Ke.ravel(), minlength=K.nnz)
         return K
 
+    def uniform(self, ux: float, uz: float) -> np.ndarray:
+        """The dofs of the uniform velocity (ux, uz): its P2 values, bubble amplitudes 0."""
+        u = np.zeros(self.nu)
+        for comp, value in enumerate((ux, uz)):
+            u[self.ub.nodal_dofs[comp]] = value
+            u[self.ub.facet_dofs[comp]] = value
+        return u
+
     def mass_matrix(self, m_q: np.ndarray) -> sp.csr_matrix:
         """M[i, j] = int m v_i . v_j, the density m given at quadrature points (nel, nq).
 
@@ -101,7 +109,7 @@ class Discretisation:
 
         >>> from csplow.fem.mesh import rectangle_mesh
         >>> D = Discretisation(rectangle_mesh(3, 2))
-        >>> u = np.zeros(D.nu); u[D.ub.nodal_dofs[0]] = 1.0; u[D.ub.facet_dofs[0]] = 1.0  # u = e_x
+        >>> u = D.uniform(1.0, 0.0)  # u = e_x
         >>> bool(np.isclose(u @ D.mass_matrix(np.ones((D.nel, D.nq))) @ u, D.area.sum()))
         True
         """

@@ -22,8 +22,6 @@ within 2 %, W_p is 40-46 % of −∫ tan ψ p_y γ̇. So D_shear + W_p is not th
 
 from __future__ import annotations
 
-import numpy as np
-
 
 def power_balance(solver, state, phi_el, phi_split=None):
     """The terms of the balance above for ``state`` (a converged step of ``solver``, an ALG2) and the
@@ -47,10 +45,7 @@ def power_balance(solver, state, phi_el, phi_split=None):
     if inertia_load is not None:
         # in the lab frame, u + e_x: unlike the weight the inertial force has an x-part, whose work on the
         # plate frame's uniform translation the far boundaries' reactions take up
-        e_x = np.zeros(D.nu)
-        e_x[D.ub.nodal_dofs[0]] = 1.0
-        e_x[D.ub.facet_dofs[0]] = 1.0
-        inertia = float(inertia_load @ (u + e_x))
+        inertia = float(inertia_load @ (u + D.uniform(1.0, 0.0)))
         f_body = f_body - inertia_load  # the reaction balances the inertial force as it does the weight
     wall = 0.0
     if pb.wall_friction > 0:
