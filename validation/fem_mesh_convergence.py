@@ -446,7 +446,8 @@ def main(argv=None):
     ap.add_argument("--scene", default="paper-bulk", help="shipped scene name or path (default paper-bulk)")
     ap.add_argument("--laws", nargs="+", choices=LAWS, default=None,
                     help="flow rules to compare (default: local filtered nonlocal; --quick: local nonlocal)")
-    ap.add_argument("--top", choices=("fixed", "moving"), default="fixed", help="fem.top for every run (default fixed)")
+    ap.add_argument("--top", choices=("fixed", "moving"), default=None,
+                    help="fem.top for every run (default fixed; --set fem.top=... says the same)")
     ap.add_argument("--filter-length", type=float, default=0.2, help="l in d for the filtered law (> coarsest h)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="scene value for every run, e.g. plate.speed=0.0015 (repeatable; use with --tag)")
@@ -471,6 +472,13 @@ def main(argv=None):
         if not sep:
             ap.error(f"--set needs KEY=VALUE, got {kv!r}")
         overrides[k_.strip()] = float(v_) if _is_number(v_) else v_.strip()
+    # the study sets fem.top itself for every run, so a --set of it must not be silently overridden
+    top_set = overrides.pop("fem.top", None)
+    if top_set is not None and a.top is not None and top_set != a.top:
+        ap.error(f"--top {a.top} and --set fem.top={top_set} disagree; give one of them")
+    a.top = a.top or top_set or "fixed"
+    if a.top not in ("fixed", "moving"):
+        ap.error(f"fem.top = {a.top!r} is not allowed; allowed: 'fixed', 'moving'")
     try:
         sc0 = load_scene(a.scene).with_values(overrides)
     except InputError as exc:
@@ -493,7 +501,8 @@ def main(argv=None):
         commit, dirty = "?", None
     cmd = "python validation/fem_mesh_convergence.py" + (" --quick" if quick else "") + (
         f" --scene {a.scene}" if a.scene != "paper-bulk" else "") + (f" --laws {' '.join(laws)}" if a.laws else "") + "".join(
-        f" --set {kv}" for kv in a.overrides) + (f" --tag {a.tag}" if a.tag else "") + (
+        f" --set {kv}" for kv in a.overrides if not kv.strip().startswith("fem.top")) + (
+        f" --top {a.top}" if a.top != "fixed" else "") + (f" --tag {a.tag}" if a.tag else "") + (
         f" --phi0 {' '.join(f'{p:g}' for p in a.phi0)}" if a.phi0 else "") + (
         f" --levels {' '.join(f'{h:g}' for h in a.levels)}" if a.levels else "") + (
         f" --distance {a.distance:g}" if a.distance != 2.0 else "") + (
