@@ -157,3 +157,20 @@ def test_fem_inertia_quick_adds_a_small_positive_force():
     froude2, h = sc.plate.speed**2 / (sc.bed.gravity * sc.plate.depth), quasi_static["h"]
     rise = inertial["F_mean"] / quasi_static["F_mean"] - 1.0
     assert 0.0 < rise < froude2 / h, rise
+
+
+def test_fem_heap_quick_loads_the_wedge_with_its_heap():
+    """The local law with the fixed top and under a heap capped at d/4, 16 steps: both start from the same flat
+    bed (their first forces agree to 1 %; only the domain's length differs), and the heap that builds on the
+    moving top is a surcharge on the wedge, so the mean force rises, by less than a full d/4 surcharge on a
+    Rankine wedge would give, (1 + d/4 / d)² − (1/4)² = 1.5 times."""
+    start = time.time()
+    run_script("validation/fem_heap.py", "--quick")
+    doc = fresh_json(FIG / "fem_heap_quick.json", start)
+    runs = {r["variant"]: r for r in doc["runs"]}
+    assert sorted(runs) == ["cap-d/4", "fixed"]
+    flat, heap = runs["fixed"], runs["cap-d/4"]
+    assert flat["complete"] and heap["complete"]
+    assert abs(heap["F"][0] / flat["F"][0] - 1.0) < 0.01, (heap["F"][0], flat["F"][0])
+    rise = heap["F_mean"] / flat["F_mean"] - 1.0
+    assert 0.0 < rise < 0.5, rise

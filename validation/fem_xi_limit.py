@@ -40,11 +40,13 @@ XI_BAND_PUBLISHED = 0.11  # d: ξ in the band at A = 0.48 on this plate (docs/lo
 class Variant(NamedTuple):
     label: str
     law: str              # fem_mesh_convergence's law: local | filtered | nonlocal
-    overrides: dict       # scene values beyond PLATE
+    overrides: dict       # scene values beyond the plate's
     tag: str              # the fem_mesh_convergence study that holds the run (--reuse)
     h: float = 0.1
     filter_length: float = 0.0
     distance: float = DISTANCE  # drag in d
+    top: str = "fixed"    # fem.top
+    plate: tuple = tuple(PLATE.items())  # the plate's scene values (() : paper-bulk's own 8 cm plate)
 
 
 def _dg(A):
@@ -94,7 +96,7 @@ def run_variant(name, quick, variants=VARIANTS):
     h = 0.14 if quick else v.h
     max_steps, initial_outer = (16, 4) if quick else (0, None)
     row = one("paper-bulk", PHI0, h, v.law, v.filter_length, v.distance, DT_PER_H * h, max_steps, initial_outer,
-              "fixed", {**PLATE, **v.overrides})
+              v.top, {**dict(v.plate), **v.overrides})
     row["variant"] = name
     return row
 
@@ -102,8 +104,8 @@ def run_variant(name, quick, variants=VARIANTS):
 def reused(name, variants=VARIANTS):
     """The variant's run from its fem_mesh_convergence study, after checking that it was run as this study runs."""
     v = variants[name]
-    want = {"scene": "paper-bulk", "top": "fixed", "distance_d": v.distance, "dt_per_h": DT_PER_H,
-            "overrides": variant_runs.as_floats({**PLATE, **v.overrides})}
+    want = {"scene": "paper-bulk", "top": v.top, "distance_d": v.distance, "dt_per_h": DT_PER_H,
+            "overrides": variant_runs.as_floats({**dict(v.plate), **v.overrides})}
     return variant_runs.reused(name, v.tag, want, lambda r: (r["phi0"] == PHI0 and r["h"] == v.h and r["law"] == v.law
                                                            and abs(r["filter_length"] - v.filter_length) < 1e-12),
                                f"{v.law} run at φ0 = {PHI0}, h = {v.h}")
@@ -111,7 +113,7 @@ def reused(name, variants=VARIANTS):
 
 def markdown(rows, meta, variants=VARIANTS, subject="The plow as the flow rule's length vanishes"):
     L = [f"{subject} ({meta['mode']} mode, `{meta['command']}`): the paper's law on "
-         f"the 16-grain plate, φ0 = {PHI0}, fixed top, Δt = {DT_PER_H:g} h, {DISTANCE:g} d unless given. ξ_band: ξ in the band, "
+         f"the 16-grain plate, φ0 = {PHI0}, fixed top, Δt = {DT_PER_H:g} h, {DISTANCE:g} d unless the variant says otherwise. ξ_band: ξ in the band, "
          f"scaled from its value at A = {A_PUBLISHED} ({XI_BAND_PUBLISHED} d). Drops: falls of the force by ≥ {DROP:g} "
          f"ρgWd² after the start-up (x > {START:g} d); ⟨F⟩, σ_F (each half), ΔL, w and the dense share over the second half. Forces in "
          "ρgWd², lengths in d.", "",
@@ -142,7 +144,7 @@ def figure(rows, meta, path, variants=VARIANTS, subject="the flow rule as its le
     a.set_xlabel("band width in elements, w/h")
     a.set_ylabel("σ_F (second half) / ρgWd²")
     a.set_title("(b) the events and the band's width in elements")
-    fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, φ0 = {PHI0}, Δt = h/4: {subject}")
+    fig.suptitle(f"FEM plow, paper's law, φ0 = {PHI0}, Δt = h/4 (the 16-grain plate unless labelled): {subject}")
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
