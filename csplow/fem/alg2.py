@@ -150,7 +150,7 @@ class ALG2:
 
     def __init__(self, problem, law, r0=1.0, r_floor_depth=0.05, p_floor=0.0, tol=1e-4, max_iter=3000,
                  phi_ref=None, relax=0.1, pmode="smooth", delta=0.0, anderson=0, rb_factor=1.0, fluidity=None,
-                 fluidity_every=10, creep_dilates=True):
+                 fluidity_every=10, creep_dilates=True, factorised=None):
         self.pb, self.law = problem, law
         D = problem.disc
         phi_ref = phi_ref if phi_ref is not None else law.phi_c
@@ -162,7 +162,8 @@ class ALG2:
         if problem.wall_friction > 0:
             A = A + problem.plate_uzT_w @ (sp.diags(self.rb.ravel()) @ problem.plate_uz_op)
         self.A = A.tocsr()
-        self.solver = SaddleSolver(self.A, D.B, problem.dirichlet, refinement=0)
+        # factorised: the previous mesh's factorisation, re-used for this one (the moving top)
+        self.solver = SaddleSolver(self.A, D.B, problem.dirichlet, refinement=0, factorised=factorised)
         self.setup_seconds = time.perf_counter() - t0
         self.p_floor, self.tol, self.max_iter, self.relax = p_floor, tol, max_iter, relax
         self.pmode, self.delta, self.anderson = pmode, float(delta), int(anderson)
@@ -190,7 +191,8 @@ class ALG2:
         D = self.pb.disc
         c = float(coefficient)
         M_ref = D.mass_matrix(np.full((D.nel, D.nq), c * phi_ref))
-        self.solver = SaddleSolver((self.A + M_ref / dt).tocsr(), D.B, self.pb.dirichlet, refinement=0)
+        self.solver = SaddleSolver((self.A + M_ref / dt).tocsr(), D.B, self.pb.dirichlet, refinement=0,
+                                   factorised=self.solver.fact)
         self.inertia = (c, float(dt), M_ref)
 
     def _inertia_terms(self, phi_el, u_n):

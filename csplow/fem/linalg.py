@@ -89,18 +89,30 @@ class Factorised:
         return x
 
     def free(self):
+        """Release PARDISO's factors and handle (they live in MKL's memory, which Python's collector does
+        not see: a run that builds a new solver every step and never frees the old one runs out of memory)."""
         if self._ps is not None:
             self._ps.free_memory(everything=True)
+            self._ps = None
+
+    def __del__(self):
+        try:
+            self.free()
+        except Exception:  # pragma: no cover - at interpreter exit MKL may already be unloaded
+            pass
 
 
 class SaddleSolver:
     """Solves  [A  -B^T; -B  0] [u; p] = [f; -G]  with Dirichlet velocity dofs eliminated.
 
     ``A`` (nu x nu) symmetric velocity block, ``B`` (np x nu) with B[k, i] = int s_k div v_i.
-    One factorisation; ``solve`` takes the right-hand sides and the Dirichlet values.
+    One factorisation; ``solve`` takes the right-hand sides and the Dirichlet values. ``factorised``: a
+    :class:`Factorised` to re-factorise for this system instead of a new one (its PARDISO handle and
+    memory are re-used: the moving top builds a system per step).
     """
 
-    def __init__(self, A, B, dirichlet: np.ndarray, penalty_pressure: float = 0.0, Mp=None, refinement: int = 2):
+    def __init__(self, A, B, dirichlet: np.ndarray, penalty_pressure: float = 0.0, Mp=None, refinement: int = 2,
+                 factorised: Factorised | None = None):
         nu = A.shape[0]
         self.nu, self.np_ = nu, B.shape[0]
         mask = np.ones(nu, dtype=bool)
@@ -117,7 +129,7 @@ class SaddleSolver:
         if penalty_pressure:
             C = -penalty_pressure * Mp
         K = sp.bmat([[Aff, -Bf.T], [-Bf, C]], format="csr")
-        self.fact = Factorised(K, refinement=refinement)
+        self.fact = Factorised(K, refinement=refinement) if factorised is None else factorised.refactorise(K)
 
     def solve(self, f: np.ndarray, G: np.ndarray, u_dir: np.ndarray):
         """f: velocity load (nu,), G: int g s_k (np,), u_dir: values at the Dirichlet dofs."""

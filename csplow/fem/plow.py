@@ -137,7 +137,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
     law = Law.from_scene(scene)
     D = prob.disc
 
-    def make_solver(prob):
+    def make_solver(prob, factorised=None):
         fl = None
         if f.rheology == "nonlocal":
             # the fluidity floor is the local law's regularisation: the same viscosity cap mu_s p / delta
@@ -146,7 +146,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                        g_min=max(f.regularisation, 1e-6) / mat.mu_s)
         return ALG2(prob, law, r0=f.augmentation, relax=f.pressure_relaxation, p_floor=f.pressure_floor,
                     tol=f.tolerance, max_iter=f.max_iterations, phi_ref=mat.phi0, delta=f.regularisation,
-                    fluidity=fl, creep_dilates=f.creep_dilates)
+                    fluidity=fl, creep_dilates=f.creep_dilates, factorised=factorised)
 
     def make_filter(mesh):
         return HelmholtzFilter(mesh, f.filter_length) if f.filter_length > 0 else (lambda x: x)
@@ -270,7 +270,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                 prob = PlowProblem(h=f.mesh_h, wall_friction=plate.wall_friction, mesh=top.mesh(like=mesh0))
                 D = prob.disc
                 lag = solver.lag_pressure
-                solver = make_solver(prob)
+                solver = make_solver(prob, factorised=solver.solver.fact)
                 solver.lag_pressure = lag
                 n_refactor += _checked_factorisation(solver, n)
                 if f.filter_length > 0:

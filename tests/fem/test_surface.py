@@ -162,13 +162,18 @@ def test_spill_cap_bounds_the_surface_and_counts_what_leaves():
 def test_moving_top_plow_runs_and_conserves_solid():
     """The plow with fem.top = "moving" (coarsest mesh, 1 step): the surface rises ahead of the plate,
     stays at or below the spill height, is undisturbed at the inflow end, and the solid balance
-    (domain + what left - what entered, the spill included) closes to round-off."""
+    (domain + what left - what entered, the spill included) closes to round-off. The solver rebuilt on the
+    moved mesh re-factorises the first one's PARDISO handle instead of opening a new one (new handles that
+    were never freed held every step's factors: a 6 d run at h = 0.07 d grew to 18 GB and was killed)."""
     from csplow import load_scene
     from csplow.fem import run
 
     sc = load_scene("paper-bulk").with_values({"model": "fem", "fem.mesh_h": 0.25, "fem.max_steps": 1,
                                                "fem.initial_outer": 2, "fem.top": "moving"})
-    r = run(sc)
+    seen = []
+    r = run(sc, on_step=lambda st: seen.append((st.solver, st.solver.solver.fact, st.solver.solver.fact._ps)))
+    (alg0, fact0, ps0), (alg1, fact1, ps1) = seen
+    assert alg1 is not alg0 and fact1 is fact0 and (ps1 is ps0 or ps0 is None)
     ex = r.extra
     h = np.array(ex["surface_h_d"])
     assert ex["top"] == "moving" and len(ex["surface_h_history_d"]) == 2
