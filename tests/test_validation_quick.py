@@ -32,6 +32,16 @@ def fresh_json(path, start):
     return json.loads(path.read_text())
 
 
+def quick_variants(script, names):
+    """Run a variant study's --quick mode; its runs by variant name, after checking they are ``names``."""
+    start = time.time()
+    run_script(f"validation/{script}.py", "--quick")
+    doc = fresh_json(FIG / f"{script}_quick.json", start)
+    runs = {r["variant"]: r for r in doc["runs"]}
+    assert sorted(runs) == sorted(names)
+    return runs, doc
+
+
 def test_fem_transition_quick_runs_and_writes_finite_sigma_F():
     start = time.time()
     run_script("validation/fem_transition.py", "--quick")
@@ -103,11 +113,7 @@ def test_fem_rate_terms_quick_times_the_events_of_two_laws():
     """The scene's law and a = 0 on the coarse level: both complete with a finite force, the rate
     strengthening reported for each is the analytic (μ_2 − μ_s)/I_0 + K a (1.81 and 0.93 for paper-bulk,
     to 1e-12), and every drop listed is at least the threshold and lies within the record."""
-    start = time.time()
-    run_script("validation/fem_rate_terms.py", "--quick")
-    doc = fresh_json(FIG / "fem_rate_terms_quick.json", start)
-    runs = {r["variant"]: r for r in doc["runs"]}
-    assert sorted(runs) == ["a0", "scene"]
+    runs, doc = quick_variants("fem_rate_terms", ["a0", "scene"])
     m = {"mu_s": 0.545, "mu_2": 0.805, "I0": 0.279, "K": 4.38, "a": 0.2}  # csplow/scenes/paper-bulk.toml
     slope = (m["mu_2"] - m["mu_s"]) / m["I0"]
     assert runs["scene"]["rate_sensitivity"] == pytest.approx([slope + m["K"] * m["a"], m["a"]], abs=1e-12)
@@ -126,11 +132,7 @@ def test_fem_xi_limit_quick_gives_the_local_band_back_with_the_discontinuous_flu
     one's width and under 0.6 of the vertex fluidity's (at ξ ≪ h the DG limit is the local law element
     by element, the vertex fluidity spreads the band over ~3 elements; measured on the initial state in
     tests/fem/test_localisation.py), and both nonlocal forces are within 5 % of the local law's."""
-    start = time.time()
-    run_script("validation/fem_xi_limit.py", "--quick")
-    doc = fresh_json(FIG / "fem_xi_limit_quick.json", start)
-    runs = {r["variant"]: r for r in doc["runs"]}
-    assert sorted(runs) == ["dg-A/100", "local", "p1-A/100"]
+    runs, doc = quick_variants("fem_xi_limit", ["dg-A/100", "local", "p1-A/100"])
     for r in runs.values():
         assert r["complete"] and math.isfinite(r["F_mean"]), r["variant"]
         assert all(s >= doc["meta"]["drop"] for s in r["events"]["drops_size"])
@@ -144,11 +146,7 @@ def test_fem_inertia_quick_adds_a_small_positive_force():
     """The local law on the coarse level (16 steps) without and with the physical inertia (Fr² = 0.002): the
     plate must supply the momentum of the material it sets moving, so the mean force rises, and by less than
     the convective stress of a band no narrower than one element, Fr² d/h of the weight scale (1.4 % here)."""
-    start = time.time()
-    run_script("validation/fem_inertia.py", "--quick")
-    doc = fresh_json(FIG / "fem_inertia_quick.json", start)
-    runs = {r["variant"]: r for r in doc["runs"]}
-    assert sorted(runs) == ["local", "local-inertia1"]
+    runs, _ = quick_variants("fem_inertia", ["local", "local-inertia1"])
     quasi_static, inertial = runs["local"], runs["local-inertia1"]
     assert quasi_static["complete"] and inertial["complete"]
     from csplow import load_scene
@@ -164,11 +162,7 @@ def test_fem_heap_quick_loads_the_wedge_with_its_heap():
     bed (their first forces agree to 1 %; only the domain's length differs), and the heap that builds on the
     moving top is a surcharge on the wedge, so the mean force rises, by less than a full d/4 surcharge on a
     Rankine wedge would give, (1 + d/4 / d)² − (1/4)² = 1.5 times."""
-    start = time.time()
-    run_script("validation/fem_heap.py", "--quick")
-    doc = fresh_json(FIG / "fem_heap_quick.json", start)
-    runs = {r["variant"]: r for r in doc["runs"]}
-    assert sorted(runs) == ["cap-d/4", "fixed"]
+    runs, _ = quick_variants("fem_heap", ["cap-d/4", "fixed"])
     flat, heap = runs["fixed"], runs["cap-d/4"]
     assert flat["complete"] and heap["complete"]
     assert abs(heap["F"][0] / flat["F"][0] - 1.0) < 0.01, (heap["F"][0], flat["F"][0])

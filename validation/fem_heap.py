@@ -20,11 +20,8 @@ under the d/4 heap at h = 0.14 d, 16 steps).
 
 from __future__ import annotations
 
-from functools import partial
-
-import variant_runs  # validation/variant_runs.py, beside this script
 import fem_xi_limit as xl
-from fem_xi_limit import A_PUBLISHED, DROP, DT_PER_H, PLATE, Variant
+from fem_xi_limit import A_PUBLISHED, PLATE, Variant
 
 LONG = {"fem.domain_length": 4.5}  # d: room for the heap ahead of the plate (dem-plow's domain)
 
@@ -43,20 +40,15 @@ VARIANTS = {
                                 {"material.nonlocal_A": A_PUBLISHED, **_cap(0.25)}, "heap-nonlocal-cap4", top="moving"),
     "bulk-fixed": Variant("paper-bulk, local law, fixed top", "local", LONG, "heap-bulk-fixed", plate=()),
     # paper-bulk's own spill height is d/4
-    **{f"bulk-cap-d/4-h{h:g}": Variant("paper-bulk, local law, heap to d/4", "local", LONG, "moving-local", h=h,
-                                       top="moving", plate=()) for h in (0.14, 0.1, 0.07)},
+    **{f"bulk-cap-d/4-h{h:g}": Variant("paper-bulk, local law, heap to d/4", "local", LONG,
+                                       "moving-local" if h == 0.1 else "moving-local-levels", h=h, top="moving",
+                                       plate=()) for h in (0.14, 0.1, 0.07)},
 }
-SUBJECT = "the plow under its heap"
-run_variant = partial(xl.run_variant, variants=VARIANTS)
-reused = partial(xl.reused, variants=VARIANTS)
-markdown = partial(xl.markdown, variants=VARIANTS, subject=SUBJECT[0].upper() + SUBJECT[1:])
-figure = partial(xl.figure, variants=VARIANTS, subject=SUBJECT)
 
 
 def main(argv=None):
-    variant_runs.main(__file__, __doc__, "the local law with the fixed top and under the d/4 heap, h = 0.14 d, 16 steps",
-                      VARIANTS, ["fixed", "cap-d/4"], run_variant, reused, markdown, figure, DROP,
-                      extra_meta=lambda a: {"dt_per_h": DT_PER_H}, argv=argv)
+    xl.study_main(__file__, __doc__, "the local law with the fixed top and under the d/4 heap, h = 0.14 d, 16 steps",
+                  VARIANTS, ["fixed", "cap-d/4"], "the plow under its heap", argv)
 
 
 if __name__ == "__main__":

@@ -20,11 +20,8 @@ physical inertia at h = 0.14 d, 16 steps).
 
 from __future__ import annotations
 
-from functools import partial
-
-import variant_runs  # validation/variant_runs.py, beside this script
 import fem_xi_limit as xl
-from fem_xi_limit import A_PUBLISHED, DROP, DT_PER_H, Variant
+from fem_xi_limit import A_PUBLISHED, Variant
 
 
 def _inertia(factor, A=None):
@@ -39,17 +36,11 @@ VARIANTS = {
     **{f"nonlocal-inertia{k:g}": Variant(f"nonlocal, vertex fluidity, A = 0.48, inertia × {k:g}", "nonlocal",
                                          _inertia(k, A_PUBLISHED), f"inertia-nonlocal-{k:g}") for k in (1, 100, 500)},
 }
-SUBJECT = "the plow with the bed's inertia"
-run_variant = partial(xl.run_variant, variants=VARIANTS)
-reused = partial(xl.reused, variants=VARIANTS)
-markdown = partial(xl.markdown, variants=VARIANTS, subject=SUBJECT[0].upper() + SUBJECT[1:])
-figure = partial(xl.figure, variants=VARIANTS, subject=SUBJECT)
 
 
 def main(argv=None):
-    variant_runs.main(__file__, __doc__, "the local law without and with the physical inertia, h = 0.14 d, 16 steps",
-                      VARIANTS, ["local", "local-inertia1"], run_variant, reused, markdown, figure, DROP,
-                      extra_meta=lambda a: {"dt_per_h": DT_PER_H}, argv=argv)
+    xl.study_main(__file__, __doc__, "the local law without and with the physical inertia, h = 0.14 d, 16 steps",
+                  VARIANTS, ["local", "local-inertia1"], "the plow with the bed's inertia", argv)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ VARIANTS; its settings are checked against this study's). Writes docs/figures/fe
 
 from __future__ import annotations
 
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -148,6 +149,16 @@ def figure(rows, meta, path, variants=VARIANTS, subject="the flow rule as its le
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
+
+
+def study_main(script, doc, quick_help, variants, quick_names, subject, argv=None):
+    """The command line of a study of this plow over other ``variants`` (fem_inertia.py, fem_heap.py): this
+    study's run, reuse check, table and figure, over those variants, titled by ``subject``."""
+    variant_runs.main(script, doc, quick_help, variants, quick_names, partial(run_variant, variants=variants),
+                      partial(reused, variants=variants),
+                      partial(markdown, variants=variants, subject=subject[0].upper() + subject[1:]),
+                      partial(figure, variants=variants, subject=subject), DROP,
+                      extra_meta=lambda a: {"dt_per_h": DT_PER_H}, argv=argv)
 
 
 def main(argv=None):
