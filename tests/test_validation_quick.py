@@ -168,3 +168,15 @@ def test_fem_heap_quick_loads_the_wedge_with_its_heap():
     assert abs(heap["F"][0] / flat["F"][0] - 1.0) < 0.01, (heap["F"][0], flat["F"][0])
     rise = heap["F_mean"] / flat["F_mean"] - 1.0
     assert 0.0 < rise < 0.5, rise
+
+
+def test_fem_mesh_convergence_refuses_two_tops():
+    """--top and --set fem.top name the same setting: when they disagree the study stops before running
+    anything (exit 2, the two values named) instead of letting one silently override the other."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, "validation/fem_mesh_convergence.py", "--top", "fixed", "--set",
+                           "fem.top=moving", "--tag", "refused"], cwd=ROOT, env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2
+    assert "--top fixed and --set fem.top=moving disagree" in proc.stderr
+    assert not list(FIG.glob("fem_mesh_convergence_refused*"))
