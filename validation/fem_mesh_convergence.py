@@ -472,17 +472,15 @@ def main(argv=None):
         if not sep:
             ap.error(f"--set needs KEY=VALUE, got {kv!r}")
         overrides[k_.strip()] = float(v_) if _is_number(v_) else v_.strip()
+    try:
+        sc0 = load_scene(a.scene).with_values(overrides)  # the scene validates every value, fem.top included
+    except InputError as exc:
+        ap.error(str(exc))
     # the study sets fem.top itself for every run, so a --set of it must not be silently overridden
     top_set = overrides.pop("fem.top", None)
     if top_set is not None and a.top is not None and top_set != a.top:
         ap.error(f"--top {a.top} and --set fem.top={top_set} disagree; give one of them")
     a.top = a.top or top_set or "fixed"
-    if a.top not in ("fixed", "moving"):
-        ap.error(f"fem.top = {a.top!r} is not allowed; allowed: 'fixed', 'moving'")
-    try:
-        sc0 = load_scene(a.scene).with_values(overrides)
-    except InputError as exc:
-        ap.error(str(exc))
     phi_c = sc0.material.phi_c
     phis = a.phi0 or ([round(phi_c + 0.017, 4)] if quick else [round(phi_c + 0.017, 4), round(phi_c - 0.023, 4)])
     laws = a.laws or (["local", "nonlocal"] if quick else list(LAWS))
