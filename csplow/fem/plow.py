@@ -86,6 +86,27 @@ def band_geometry(prob, u, threshold):
     return theta, x_half, speed
 
 
+def seeded_bed(prob, phi0, phi_c, angle_deg=0.0, width=0.25):
+    """The initial packing per element: ``phi0`` everywhere, and with ``angle_deg`` > 0 a straight band of
+    critical-state material (``phi_c``) of ``width`` (normal to it, in d) from the plate tip (0, -1) to the
+    surface at the angle theta to the horizontal: the elements whose centroid lies above the tip and within
+    width/2 of the line x = (z + 1) / tan(theta). This is the state the paper's cycle starts from (a dilated
+    band cut at the tip), given to the continuum rather than left for it to form.
+
+    >>> from csplow.fem.problem import PlowProblem
+    >>> prob = PlowProblem(h=0.2)
+    >>> phi = seeded_bed(prob, 0.63, 0.603, 45.0, 0.3)
+    >>> sorted(set(phi.round(3).tolist()))
+    [0.603, 0.63]
+    """
+    phi = np.full(prob.disc.nel, phi0)
+    if angle_deg > 0.0:
+        th = np.radians(angle_deg)
+        dist = np.abs(prob.xc * np.sin(th) - (prob.zc + 1.0) * np.cos(th))
+        phi[(dist < 0.5 * width) & (prob.zc > -1.0)] = phi_c
+    return phi
+
+
 def _settings(scene):
     f = scene.fem
     d = scene.plate.depth
@@ -97,6 +118,9 @@ def _settings(scene):
     if f.inertia > 0 and f.top != "fixed":
         raise InputError(f"fem.inertia = {f.inertia:g} needs fem.top = 'fixed' (the moving top's mesh moves, and "
                          "the lagged acceleration is taken at fixed nodes); allowed with 'moving': 0")
+    if 0.0 < f.seed_band_angle < 10.0:
+        raise InputError(f"fem.seed_band_angle = {f.seed_band_angle:g} deg would run the seeded band along the surface "
+                         "out of the domain; allowed: 0 (no seeded band) or 10 ... 80 deg")
     if not f.creep_dilates and f.rheology != "nonlocal":
         raise InputError("fem.creep_dilates = false needs fem.rheology = 'nonlocal' (the local law has no "
                          "creep below its yield threshold); allowed with 'local': true")
@@ -169,7 +193,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         A_start = float(tr.area.sum())
         acc_tot = {}
         H_hist, t_remesh, nkin_tot, n_refactor = [top.h.copy()], 0.0, 0, 0
-    phi = np.full(D.nel, mat.phi0)
+    phi = seeded_bed(prob, mat.phi0, mat.phi_c, f.seed_band_angle, f.seed_band_width)
     state = solver.initial_state()
     # the march lags the yield pressure by one step (convex steps, see alg2); the initial state is
     # settled by outer updates of the held pressure until the force changes by < tolerance

@@ -77,6 +77,13 @@ SETTINGS: dict[str, Field] = {
                  "through it leaves the plane) or 'moving' (ALE: a traction-free surface h(x, t) moved by the "
                  "kinematic condition, capped at bed.spill_height, the excess leaving the plane; operators "
                  "rebuilt every step; see docs/fem.md 'Free surface')", choices=("fixed", "moving")),
+    "seed_band_angle": Field(float, 0.0, "deg", "initial condition: a band of critical-state material (phi = "
+                             "material.phi_c, the paper's dilated band) from the plate tip to the surface at this angle "
+                             "theta to the horizontal, seed_band_width wide, in the bed at phi0 (0 = none, a uniform bed); "
+                             "a probe of whether the continuum keeps a band pinned in the material once it has one "
+                             "(docs/localisation.md)", low=0.0, high=80.0),
+    "seed_band_width": Field(float, 0.25, "d", "width, normal to the band, of the seeded band (seed_band_angle)",
+                             low=0.0, low_open=True, high=1.0),
     "max_steps": Field(int, 0, "", "stop after this many steps (0 = whole drag distance); for quick runs",
                        low=0),
 }

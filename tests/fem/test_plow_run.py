@@ -63,6 +63,29 @@ def test_bad_setting_is_input_error():
         run(sc.with_values({"fem.creep_dilates": False}), out_dir=None)
     with pytest.raises(InputError, match="fem.inertia = 1 needs fem.top = 'fixed'"):
         run(sc.with_values({"fem.inertia": 1.0, "fem.top": "moving"}), out_dir=None)
+    with pytest.raises(InputError, match="fem.seed_band_angle = 5 deg"):
+        run(sc.with_values({"fem.seed_band_angle": 5.0}), out_dir=None)
+
+
+@pytest.mark.parametrize("theta", [30.0, 45.0, 60.0])
+def test_seeded_band_is_the_strip_from_the_tip_to_the_surface(theta):
+    """The seeded critical-state band is the strip of width w about the line from the tip at θ, between the
+    tip's depth and the surface, less its corner behind the plate: area w/sin θ − w²/(8 sin θ cos θ). The
+    elements are picked by their centroids, so the area is the strip's to O(h w) on each of its two edges:
+    within 6 % at h = 0.05 d (at 45° the grid's diagonals run along the edges: −4.7 %), 0.3 % at h = 0.025 d.
+    Outside it the bed keeps φ0, inside it is at φc exactly."""
+    from csplow.fem.plow import seeded_bed
+    from csplow.fem.problem import PlowProblem
+
+    w, th = 0.3, np.radians(theta)
+    exact = w / np.sin(th) - w**2 / (8.0 * np.sin(th) * np.cos(th))
+    for h, tol in ((0.05, 0.06), (0.025, 0.003)):
+        prob = PlowProblem(h=h)
+        phi = seeded_bed(prob, 0.63, 0.603, theta, w)
+        band = phi == 0.603
+        assert np.all(phi[~band] == 0.63)
+        assert prob.disc.area[band].sum() == pytest.approx(exact, rel=tol), (theta, h)
+    assert np.all(seeded_bed(prob, 0.63, 0.603) == 0.63)  # no angle, no band
 
 
 def test_unconverged_step_raises():

@@ -1,0 +1,101 @@
+"""The variant studies of issue 5 (validation/fem_time_step, fem_rate_terms, fem_xi_limit, fem_inertia,
+fem_heap) run end to end in their --quick modes, each checked for the numbers it exists to produce; the
+other scripts' quick runs are in test_validation_quick.py.
+"""
+
+import math
+import time
+
+import pytest
+
+from validation_scripts import FIG, fresh_json, quick_variants, run_script
+
+
+def test_fem_time_step_quick_measures_the_implicit_dilatancy_factor():
+    """Two time steps of the resolved band: both complete with finite force and band width, and the band's
+    shear rate does not depend on Δt (so the implicit factor K φ0 γ̇ Δt doubles with Δt, within 10 %)."""
+    start = time.time()
+    run_script("validation/fem_time_step.py", "--quick")
+    doc = fresh_json(FIG / "fem_time_step_quick.json", start)
+    runs = {r["dt"]: r for r in doc["runs"]}
+    assert sorted(runs) == [0.1, 0.2]
+    for r in runs.values():
+        assert r["complete"], r.get("error")
+        assert math.isfinite(r["F_mean"]) and math.isfinite(r["band_width"]), r["dt"]
+    ratio = runs[0.2]["implicit_factor_band"] / runs[0.1]["implicit_factor_band"]
+    assert 1.8 < ratio < 2.2, ratio
+
+
+def test_fem_rate_terms_quick_times_the_events_of_two_laws():
+    """The scene's law and a = 0 on the coarse level: both complete with a finite force, the rate
+    strengthening reported for each is the analytic (μ_2 − μ_s)/I_0 + K a (1.81 and 0.93 for paper-bulk,
+    to 1e-12), and every drop listed is at least the threshold and lies within the record."""
+    runs, doc = quick_variants("fem_rate_terms", ["a0", "scene"])
+    m = {"mu_s": 0.545, "mu_2": 0.805, "I0": 0.279, "K": 4.38, "a": 0.2}  # csplow/scenes/paper-bulk.toml
+    slope = (m["mu_2"] - m["mu_s"]) / m["I0"]
+    assert runs["scene"]["rate_sensitivity"] == pytest.approx([slope + m["K"] * m["a"], m["a"]], abs=1e-12)
+    assert runs["a0"]["rate_sensitivity"] == pytest.approx([slope, 0.0], abs=1e-12)
+    for r in runs.values():
+        assert r["complete"] and math.isfinite(r["F_mean"]), r["variant"]
+        e = r["events"]
+        assert all(s >= doc["meta"]["drop"] for s in e["drops_size"])
+        assert all(0.0 <= x <= r["travel_d"] for x in e["drops_x"])
+        assert e["quiet_d"] <= r["travel_d"] + 1e-9
+
+
+def test_fem_xi_limit_quick_gives_the_local_band_back_with_the_discontinuous_fluidity():
+    """The local law and the nonlocal law at A/100 with the vertex (P1) and the P1-DG fluidity on the
+    coarse level (16 steps): all complete with a finite force; the DG band is within 50 % of the local
+    one's width and under 0.6 of the vertex fluidity's (at ξ ≪ h the DG limit is the local law element
+    by element, the vertex fluidity spreads the band over ~3 elements; measured on the initial state in
+    tests/fem/test_localisation.py), and both nonlocal forces are within 5 % of the local law's."""
+    runs, doc = quick_variants("fem_xi_limit", ["dg-A/100", "local", "p1-A/100"])
+    for r in runs.values():
+        assert r["complete"] and math.isfinite(r["F_mean"]), r["variant"]
+        assert all(s >= doc["meta"]["drop"] for s in r["events"]["drops_size"])
+        assert r["F_mean"] == pytest.approx(runs["local"]["F_mean"], rel=0.05), r["variant"]
+    w = {k: r["band_width"] for k, r in runs.items()}
+    assert w["dg-A/100"] < 1.5 * w["local"], w
+    assert w["dg-A/100"] < 0.6 * w["p1-A/100"], w
+
+
+def test_fem_inertia_quick_adds_a_small_positive_force():
+    """The local law on the coarse level (16 steps) without and with the physical inertia (Fr² = 0.002): the
+    plate must supply the momentum of the material it sets moving, so the mean force rises, and by less than
+    the convective stress of a band no narrower than one element, Fr² d/h of the weight scale (1.4 % here)."""
+    runs, _ = quick_variants("fem_inertia", ["local", "local-inertia1"])
+    quasi_static, inertial = runs["local"], runs["local-inertia1"]
+    assert quasi_static["complete"] and inertial["complete"]
+    from csplow import load_scene
+
+    sc = load_scene("paper-bulk").with_values({"plate.depth": 0.004096, "plate.speed": 0.009})  # the script's plate
+    froude2, h = sc.plate.speed**2 / (sc.bed.gravity * sc.plate.depth), quasi_static["h"]
+    rise = inertial["F_mean"] / quasi_static["F_mean"] - 1.0
+    assert 0.0 < rise < froude2 / h, rise
+
+
+def test_fem_heap_quick_loads_the_wedge_with_its_heap():
+    """The local law with the fixed top and under a heap capped at d/4, 16 steps: both start from the same flat
+    bed (their first forces agree to 1 %; only the domain's length differs), and the heap that builds on the
+    moving top is a surcharge on the wedge, so the mean force rises, by less than a full d/4 surcharge on a
+    Rankine wedge would give, (1 + d/4 / d)² − (1/4)² = 1.5 times."""
+    runs, _ = quick_variants("fem_heap", ["cap-d/4", "fixed"])
+    flat, heap = runs["fixed"], runs["cap-d/4"]
+    assert flat["complete"] and heap["complete"]
+    assert abs(heap["F"][0] / flat["F"][0] - 1.0) < 0.01, (heap["F"][0], flat["F"][0])
+    rise = heap["F_mean"] / flat["F_mean"] - 1.0
+    assert 0.0 < rise < 0.5, rise
+
+
+def test_fem_seeded_band_quick_lets_the_seeded_band_go():
+    """The nonlocal law (ξ resolved) from the uniform bed and from a bed with a critical-state band seeded at
+    30°, 16 steps on the coarse level: the weaker band lowers the collapse load of the initial state (every
+    point of the seeded bed is at most as strong as the uniform one's), and the two records then close in on
+    each other (the end gap under a quarter of the start gap): the plow forgets the band it was given. The
+    flow front never stays in the material (stationary fraction below 0.5, the paper's pinned band's mark)."""
+    runs, _ = quick_variants("fem_seeded_band", ["nonlocal-seed30", "nonlocal-uniform"])
+    uniform, seeded = runs["nonlocal-uniform"], runs["nonlocal-seed30"]
+    assert uniform["complete"] and seeded["complete"]
+    assert seeded["F"][0] < uniform["F"][0]
+    assert abs(seeded["F"][-1] - uniform["F"][-1]) < 0.25 * (uniform["F"][0] - seeded["F"][0])
+    assert seeded["stationary_fraction"] < 0.5
