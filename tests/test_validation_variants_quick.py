@@ -91,11 +91,15 @@ def test_fem_seeded_band_quick_lets_the_seeded_band_go():
     """The nonlocal law (ξ resolved) from the uniform bed and from a bed with a critical-state band seeded at
     30°, 16 steps on the coarse level: the weaker band lowers the collapse load of the initial state (every
     point of the seeded bed is at most as strong as the uniform one's), and the two records then close in on
-    each other (the end gap under a quarter of the start gap): the plow forgets the band it was given. The
-    flow front never stays in the material (stationary fraction below 0.5, the paper's pinned band's mark)."""
+    each other (the end gap under a quarter of the start gap): the plow forgets the band it was given. At the
+    start the seeded band takes part of the shear work (the dense share below the uniform bed's), but the
+    resolved flow front is carried with the plate for most of the record (co-moving share above 0.5) and
+    never stays in the material (stationary fraction below 0.5, the paper's pinned band's mark)."""
     runs, _ = quick_variants("fem_seeded_band", ["nonlocal-seed30", "nonlocal-uniform"])
     uniform, seeded = runs["nonlocal-uniform"], runs["nonlocal-seed30"]
     assert uniform["complete"] and seeded["complete"]
     assert seeded["F"][0] < uniform["F"][0]
     assert abs(seeded["F"][-1] - uniform["F"][-1]) < 0.25 * (uniform["F"][0] - seeded["F"][0])
-    assert seeded["stationary_fraction"] < 0.5
+    assert seeded["dense_share_start"] < uniform["dense_share_start"]
+    assert seeded["front_early"]["co_moving_share"] > 0.5
+    assert seeded["front_all"]["stationary_fraction_resolved"] < 0.5

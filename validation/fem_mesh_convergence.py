@@ -54,6 +54,7 @@ from csplow.fem.band import Z_LINE, band_width, speed_profile
 from csplow.fem.power import power_balance
 
 import parallel  # validation/parallel.py, beside this script
+from fem_transition import resolved_front
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -70,11 +71,14 @@ def shear_rates(gd):
 
 class Recorder:
     """Per step of one run (csplow.fem.run's ``on_step``): the plate force (rho_s g d^2 per unit width, as the
-    solver reports it), theta, the band width and the dense share of the shear work (csplow.fem.power: the
-    part done in material denser than ``phi_split``); and the last speed profile."""
+    solver reports it), theta, the band width, the dense share of the shear work (csplow.fem.power: the
+    part done in material denser than ``phi_split``) and the flow front at half depth resolved inside the
+    elements (fem_transition.resolved_front, in the plate's frame; the lab speed ``threshold``); and the last
+    speed profile."""
 
-    def __init__(self, phi_split):
+    def __init__(self, phi_split, threshold):
         self.phi_split = phi_split  # the dense share of the shear work counts elements denser than this
+        self.threshold = threshold
         self.steps = []
         self.profile = None
 
@@ -84,7 +88,7 @@ class Recorder:
         dense = power_balance(step.solver, step.state, step.phi, self.phi_split)["dense_share"]
         self.steps.append({"F": float(step.info["F_x"]), "theta": float(step.theta),
                            "iterations": int(step.info["iterations"]), "dense_share": dense,
-                           **shear_rates(step.state["gd"]), **bw})
+                           "front": resolved_front(xs, s, self.threshold), **shear_rates(step.state["gd"]), **bw})
         self.profile = (xs, s, float(step.theta))
 
 
@@ -117,7 +121,7 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
     row = {"phi0": phi0, "h": h, "filter_length": filter_length if law == "filtered" else 0.0, "law": law,
            "dt": time_step}
     t0 = time.perf_counter()
-    rec = Recorder(0.5 * (phi0 + sc.material.phi_c))
+    rec = Recorder(0.5 * (phi0 + sc.material.phi_c), sc.fem.band_threshold)
     try:
         r = run(sc, on_step=rec)
         row["error"] = None
@@ -145,6 +149,10 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
     row["F"] = [float(v) for v in F]
     row["theta_deg"] = [s_["theta"] for s_ in st]
     row["w_steps"] = [s_["w"] for s_ in st]
+    # the lab frame's resolved front eta~ (d), as fem_transition.py stores it
+    row["eta_resolved_d"] = [None if not math.isfinite(s_["front"]) else round(float(xi + s_["front"]), 5)
+                             for xi, s_ in zip(x, st)]
+    row["dense_share_start"] = st[0]["dense_share"] if st else None
     row["travel_d"] = float(x[-1]) if len(x) else 0.0
     half = np.asarray(x) >= 0.5 * (x[-1] if len(x) else 0.0)
     complete = r is not None

@@ -23,7 +23,7 @@ from fem_mesh_convergence import stored_study
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
-NOT_USED = ("profile", "w_steps", "theta_deg")  # per-step fields of fem_mesh_convergence's rows
+NOT_USED = ("profile", "w_steps", "theta_deg", "eta_resolved_d")  # per-step fields of fem_mesh_convergence's rows
 
 
 def events(row, drop):
