@@ -137,7 +137,8 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
         row.update(elements=r.cost["elements"], dofs=r.cost["dofs"], steps=r.cost["steps"],
                    iterations=r.cost["nonlinear_iterations"], cpu_s=r.cost["cpu_seconds"],
                    initial_outer=r.extra["initial_outer_updates"],
-                   stationary_fraction=analysis.stationary_fraction(r.t, r.eta_m, sc.plate.speed))
+                   stationary_fraction=(analysis.stationary_fraction(r.t, r.eta_m, sc.plate.speed)
+                                        if r.t.size >= analysis.MIN_SAMPLES else None))
     else:
         # the record up to the failure (the run's own dt: at least 16 steps over the drag)
         nst = max(int(math.ceil(distance_d / time_step - 1e-9)), 16)
