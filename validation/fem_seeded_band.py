@@ -59,6 +59,8 @@ VARIANTS = {
                                     f"seed-nonlocal-{a}") for a in (30, 43, 55)},
     "nonlocal-seed30-w0.5": Variant("nonlocal, A = 0.48, band seeded at 30°, w = 0.5 d", "nonlocal",
                                     {**NONLOCAL, **_seed(30, 0.5)}, "seed-nonlocal-30-w0.5"),
+    "nonlocal-uniform-h0.07": Variant("nonlocal, vertex fluidity, A = 0.48", "nonlocal", NONLOCAL, "seed-nonlocal-none-h0.07",
+                                      h=0.07),
     "nonlocal-seed30-h0.07": Variant("nonlocal, A = 0.48, band seeded at 30°", "nonlocal", {**NONLOCAL, **_seed(30)},
                                      "seed-nonlocal-30-h0.07", h=0.07),
     "nonlocal-seed30-heap": Variant("nonlocal, A = 0.48, band seeded at 30°, heap to d/4", "nonlocal",
