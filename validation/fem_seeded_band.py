@@ -16,7 +16,8 @@ the band and away.
 Each variant is fem_xi_limit.py's plow (the paper's law on the 16-grain plate, φ0 = 0.63, fixed top,
 h = 0.1 d unless given, Δt = h/4, 6 d) with the band seeded at θ0 = 30°, 43° or 55° (w = 0.3 d, also
 0.5 d, the resolved band's own width), for the nonlocal law with ξ resolved (A = 0.48; also on h = 0.07 d
-and under the moving top's d/4 heap) and for the local law; the uniform bed of each law beside them.
+and under the moving top's d/4 heap) and for the local law (also on h = 0.07 d); the uniform bed of each
+law beside them.
 Measured per run, beside fem_xi_limit.py's columns: θ at the start and over the last d; what the flow front
 at half depth, resolved inside the elements (η̃, fem_transition.py), does over the first d and over the
 whole record (its stationary fraction, the paper's measure, and the shares of time it is carried with the
@@ -69,6 +70,8 @@ VARIANTS = {
     "local-uniform": xl.VARIANTS["local"],
     "local-seed30": Variant("local law, band seeded at 30°", "local", _seed(30), "seed-local-30"),
     "local-seed55": Variant("local law, band seeded at 55°", "local", _seed(55), "seed-local-55"),
+    "local-uniform-h0.07": xl.VARIANTS["local-h0.07"],
+    "local-seed30-h0.07": Variant("local law, band seeded at 30°", "local", _seed(30), "seed-local-30-h0.07", h=0.07),
 }
 
 
