@@ -31,22 +31,22 @@ from fem_xi_limit import A_PUBLISHED, PLATE, Variant
 LONG = {"fem.domain_length": 4.5}  # d: room for the heap ahead of the plate (dem-plow's domain)
 
 
-def _cap(fraction):
+def heap_cap(fraction):
     """The moving top's values for a heap capped at ``fraction`` of the 16-grain plate's depth."""
     return {**LONG, "bed.spill_height": fraction * PLATE["plate.depth"]}
 
 
 VARIANTS = {
     "fixed": xl.VARIANTS["local"],
-    **{f"cap-d/{k}": Variant(f"local law, heap to d/{k}", "local", _cap(1.0 / k), f"heap-local-cap{k}", top="moving")
+    **{f"cap-d/{k}": Variant(f"local law, heap to d/{k}", "local", heap_cap(1.0 / k), f"heap-local-cap{k}", top="moving")
        for k in (16, 8, 4)},
-    "cap-d/4-h0.07": Variant("local law, heap to d/4", "local", _cap(0.25), "heap-local-cap4-h0.07", h=0.07,
+    "cap-d/4-h0.07": Variant("local law, heap to d/4", "local", heap_cap(0.25), "heap-local-cap4-h0.07", h=0.07,
                              top="moving"),
     "floor-layer": Variant("local law, surface strength of one grain layer", "local", {"fem.pressure_floor": 0.0375},
                            "floor-local-0.0375"),
     "nonlocal-fixed": xl.VARIANTS["p1-A"],
     "nonlocal-cap-d/4": Variant("nonlocal, A = 0.48, heap to d/4", "nonlocal",
-                                {"material.nonlocal_A": A_PUBLISHED, **_cap(0.25)}, "heap-nonlocal-cap4", top="moving"),
+                                {"material.nonlocal_A": A_PUBLISHED, **heap_cap(0.25)}, "heap-nonlocal-cap4", top="moving"),
     **{f"nonlocal-floor{F:g}": Variant(f"nonlocal, A = 0.48, surface strength {F:g} ρ_s g d", "nonlocal",
                                        {"material.nonlocal_A": A_PUBLISHED, "fem.pressure_floor": F},
                                        f"floor-nonlocal-{F:g}") for F in (0.0375, 0.1)},

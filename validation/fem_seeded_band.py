@@ -39,7 +39,7 @@ import numpy as np
 import fem_xi_limit as xl
 import variant_runs  # validation/variant_runs.py, beside this script
 from fem_heap import VARIANTS as HEAP
-from fem_heap import _cap
+from fem_heap import heap_cap
 from fem_mesh_convergence import oscillates
 from fem_transition import front_measures
 from fem_xi_limit import A_PUBLISHED, DROP, PHI0, START, Variant
@@ -60,12 +60,11 @@ VARIANTS = {
                                     f"seed-nonlocal-{a}") for a in (30, 43, 55)},
     "nonlocal-seed30-w0.5": Variant("nonlocal, A = 0.48, band seeded at 30°, w = 0.5 d", "nonlocal",
                                     {**NONLOCAL, **_seed(30, 0.5)}, "seed-nonlocal-30-w0.5"),
-    "nonlocal-uniform-h0.07": Variant("nonlocal, vertex fluidity, A = 0.48", "nonlocal", NONLOCAL, "seed-nonlocal-none-h0.07",
-                                      h=0.07),
+    "nonlocal-uniform-h0.07": xl.VARIANTS["p1-A"]._replace(tag="seed-nonlocal-none-h0.07", h=0.07),
     "nonlocal-seed30-h0.07": Variant("nonlocal, A = 0.48, band seeded at 30°", "nonlocal", {**NONLOCAL, **_seed(30)},
                                      "seed-nonlocal-30-h0.07", h=0.07),
     "nonlocal-seed30-heap": Variant("nonlocal, A = 0.48, band seeded at 30°, heap to d/4", "nonlocal",
-                                    {**NONLOCAL, **_seed(30), **_cap(0.25)}, "seed-nonlocal-30-heap", top="moving"),
+                                    {**NONLOCAL, **_seed(30), **heap_cap(0.25)}, "seed-nonlocal-30-heap", top="moving"),
     "nonlocal-heap": HEAP["nonlocal-cap-d/4"],
     "local-uniform": xl.VARIANTS["local"],
     "local-seed30": Variant("local law, band seeded at 30°", "local", _seed(30), "seed-local-30"),
