@@ -76,3 +76,19 @@ def test_fem_mesh_convergence_refuses_two_tops():
     assert proc.returncode == 2
     assert "--top fixed and --set fem.top=moving disagree" in proc.stderr
     assert not list(FIG.glob("fem_mesh_convergence_refused*"))
+
+
+def test_variant_study_reuse_refusal_is_bad_input():
+    """A --reuse that cannot be taken (fem_seeded_band's runs are its own: no fem_mesh_convergence json holds
+    them) is bad input: exit 2, one error line naming the run and what to do instead, nothing written."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    before = FIG / "fem_seeded_band.json"
+    mtime = before.stat().st_mtime if before.exists() else None
+    proc = subprocess.run([sys.executable, "validation/fem_seeded_band.py", "--reuse", "--variants", "local-seed30"],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
+    assert len(errors) == 1 and "local-seed30 is this study's own run" in errors[0], proc.stderr
+    assert "without --reuse" in errors[0]
+    assert (before.stat().st_mtime if before.exists() else None) == mtime

@@ -88,7 +88,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     dem_file = args.dem_results or ROOT / "docs" / "figures" / ("dem_sweep_quick.json" if args.quick else "dem_sweep.json")
     if not dem_file.exists():
-        raise SystemExit(f"{dem_file} not found: run validation/dem_sweep.py{' --quick' if args.quick else ''} first")
+        p.error(f"{dem_file} not found: run validation/dem_sweep.py{' --quick' if args.quick else ''} first")
     rows, dem_quick = dem_rows(dem_file)
     scene = load_scene("dem-plow")
     if dem_quick:   # the DEM quick sweep's smaller plate, so that all three models see the same scene

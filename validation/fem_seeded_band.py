@@ -188,8 +188,8 @@ def figure(rows, meta, path):
 
 
 def reused(name):
-    raise SystemExit(f"--reuse: {name} is this study's own run (no fem_mesh_convergence study holds it); run it "
-                     "without --reuse")
+    raise variant_runs.Refused(f"--reuse: {name} is this study's own run (no fem_mesh_convergence study holds it); "
+                               "run it without --reuse")
 
 
 def main(argv=None):

@@ -46,20 +46,24 @@ def events(row, drop):
     return out
 
 
+class Refused(Exception):
+    """A --reuse that cannot be taken: the json is missing, was run otherwise, or lacks the run (exit 2)."""
+
+
 def reused(name, tag, want, select, what):
     """Variant ``name``'s run from fem_mesh_convergence_<tag>.json: its meta must hold ``want`` (key: value),
     ``select(row)`` picks the run; ``what`` names it in the message when none does."""
     path = FIG / f"fem_mesh_convergence_{tag}.json"
     if not path.exists():
-        raise SystemExit(f"--reuse: {path.name} is missing; run the variant without --reuse")
+        raise Refused(f"--reuse: {path.name} is missing; run the variant without --reuse")
     doc = json.loads(path.read_text())
     m = doc["meta"]
     got = {k: m.get(k) for k in want}
     if got != want:
-        raise SystemExit(f"--reuse: {path.name} was run with {got}, this study needs {want}")
+        raise Refused(f"--reuse: {path.name} was run with {got}, this study needs {want}")
     rows = [r for r in doc["runs"] if r["complete"] and select(r)]
     if not rows:
-        raise SystemExit(f"--reuse: {path.name} has no complete {what}")
+        raise Refused(f"--reuse: {path.name} has no complete {what}")
     return {**rows[0], "variant": name, "reused_from": f"{path.name} ({m.get('command')})"}
 
 
@@ -163,7 +167,13 @@ def main(script, doc, quick_help, variants, quick_names, run_variant, reused_run
         f" --variants {' '.join(names)}" if a.variants else "") + (" --reuse" if a.reuse else "")
     meta = {"mode": "quick" if a.quick else "default", "command": cmd, **(extra_meta(a) if extra_meta else {}),
             "drop": drop, "commit": commit, "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
-    rows = [reused_run(n) for n in names] if a.reuse else run_all(run_variant, names, a.quick, a.jobs)
+    if a.reuse:
+        try:
+            rows = [reused_run(n) for n in names]
+        except Refused as exc:  # bad input, like a bad option: exit 2, nothing written
+            ap.error(str(exc))
+    else:
+        rows = run_all(run_variant, names, a.quick, a.jobs)
     rows = finish(rows, drop)
     if annotate is not None:
         annotate(rows, meta, a)
