@@ -92,3 +92,25 @@ def test_variant_study_reuse_refusal_is_bad_input():
     assert len(errors) == 1 and "local-seed30 is this study's own run" in errors[0], proc.stderr
     assert "without --reuse" in errors[0]
     assert (before.stat().st_mtime if before.exists() else None) == mtime
+
+
+def test_fem_mesh_convergence_merges_only_studies_run_alike():
+    """--replot --merge TAG puts a later study's finer level into a study's table, orders and figure; the
+    merge itself (its docstring's examples: levels and φ0 joined, a second merge of the tag replacing its
+    runs, other settings refused) and, from the command line, a merge of a study run with another law
+    (events-dt-a0: no over-dilation) or without --replot: exit 2, the difference named, nothing written."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, "-m", "doctest", "-v", "validation/fem_mesh_convergence.py"], cwd=ROOT,
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "merged_study" in proc.stdout, proc.stdout[-3000:]
+    stored = FIG / "fem_mesh_convergence_events-dt.json"
+    mtime = stored.stat().st_mtime
+    for args, says in ((["--replot", "--tag", "events-dt", "--merge", "events-dt-a0"],
+                        "material.phi_eq_slope"),
+                       (["--tag", "events-dt", "--merge", "events-dt-h0.035"], "give it with --replot")):
+        proc = subprocess.run([sys.executable, "validation/fem_mesh_convergence.py", *args], cwd=ROOT, env=env,
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
+        assert len(errors) == 1 and says in errors[0] and "Traceback" not in proc.stderr, proc.stderr
+    assert stored.stat().st_mtime == mtime

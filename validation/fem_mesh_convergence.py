@@ -471,7 +471,13 @@ def main(argv=None):
                          "per step, ~ v dt / h, stays fixed); replaces --time-step")
     ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
     ap.add_argument("--replot", action="store_true", help="table, orders and figure again from the stored json")
+    ap.add_argument("--merge", action="append", default=[], metavar="TAG",
+                    help="with --replot: take in the runs of the study --tag TAG, run with the same settings on "
+                         "other levels (a finer level run later at some phi0), for one table, orders and figure "
+                         "(repeatable; merging a tag again replaces its runs)")
     a = ap.parse_args(argv)
+    if a.merge and not a.replot:
+        ap.error("--merge combines stored studies; give it with --replot")
     if a.jobs < 1:
         ap.error(f"--jobs must be >= 1, got {a.jobs}")
     quick = a.quick
@@ -528,7 +534,15 @@ def main(argv=None):
         f"_{a.tag}" if a.tag else "") + ("_quick" if quick else "")
     if a.replot:
         old = stored_study(ap, stem)
+        for tag in a.merge:
+            other = stored_study(ap, stem.removesuffix(f"_{a.tag}" if a.tag else "") + f"_{tag}")
+            try:
+                old = merged_study(old, other, tag)
+            except ValueError as exc:
+                ap.error(f"--merge {tag}: {exc}")
         write(stem, old["meta"], old["runs"], old["meta"]["phi0"], with_figure=not old["meta"].get("partial"))
+        if a.merge:
+            (FIG / f"{stem}.json").write_text(json.dumps(old, indent=1, default=lambda o: None))
         return
     kept, run_phis, run_laws = [], list(phis), list(laws)
     if a.add and (FIG / f"{stem}.json").exists():
@@ -569,6 +583,50 @@ def main(argv=None):
             finish(rows, partial=True)  # a study stopped half-way keeps what it has measured
     finish(rows, partial=False)
     print(f"total wall {meta['wall_s']:.0f} s")
+
+
+MERGE_KEYS = ("scene", "top", "overrides", "distance_d", "dt_d", "dt_per_h", "laws")  # what a merged study shares
+
+
+def merged_study(study, other, tag):
+    """``study`` (a stored json: meta, runs) with the runs of ``other``, the study ``--tag tag`` run with the
+    same settings (:data:`MERGE_KEYS`) on levels that ``study`` does not hold: one study over all the levels,
+    its meta saying which runs came from where. Merging a tag again replaces the runs it brought before.
+
+    >>> m = {"scene": "s", "top": "fixed", "overrides": {}, "distance_d": 8, "dt_d": None, "dt_per_h": 0.25,
+    ...      "laws": ["local"], "partial": False}
+    >>> run = lambda phi0, h: {"phi0": phi0, "law": "local", "h": h}
+    >>> a = {"meta": {**m, "levels": [0.1, 0.05], "phi0": [0.6, 0.61]},
+    ...      "runs": [run(p, h) for p in (0.6, 0.61) for h in (0.1, 0.05)]}
+    >>> b = {"meta": {**m, "levels": [0.035], "phi0": [0.63, 0.6]}, "runs": [run(0.63, 0.035), run(0.6, 0.035)]}
+    >>> ab = merged_study(merged_study(a, b, "fine"), b, "fine")
+    >>> ab["meta"]["levels"], ab["meta"]["phi0"], [e["tag"] for e in ab["meta"]["merged"]]
+    ([0.1, 0.05, 0.035], [0.6, 0.61, 0.63], ['fine'])
+    >>> [(r["phi0"], r["h"]) for r in ab["runs"]]
+    [(0.6, 0.1), (0.6, 0.05), (0.6, 0.035), (0.61, 0.1), (0.61, 0.05), (0.63, 0.035)]
+    >>> merged_study(a, {**b, "meta": {**b["meta"], "dt_per_h": 0.5}}, "x")
+    Traceback (most recent call last):
+    ...
+    ValueError: it was run with other settings: dt_per_h 0.5 against 0.25
+    """
+    meta, om = dict(study["meta"]), other["meta"]
+    if om.get("partial"):
+        raise ValueError("its study is partial (stopped before its last run); finish it first")
+    diff = [f"{k} {om.get(k)} against {meta.get(k)}" for k in MERGE_KEYS if om.get(k) != meta.get(k)]
+    if diff:
+        raise ValueError("it was run with other settings: " + "; ".join(diff))
+    earlier = [e for e in meta.get("merged", []) if e["tag"] == tag]
+    runs = [r for r in study["runs"] if not any(r["h"] in e["levels"] for e in earlier)]
+    own = {r["h"] for r in runs}
+    if own & set(om["levels"]):
+        raise ValueError(f"levels {sorted(own & set(om['levels']))} are in both studies; merge studies of other levels")
+    meta["merged"] = [e for e in meta.get("merged", []) if e["tag"] != tag] + [
+        {"tag": tag, "levels": om["levels"], **{k: om.get(k) for k in ("command", "commit", "started_utc", "wall_s")}}]
+    meta["levels"] = sorted(own | set(om["levels"]), reverse=True)
+    meta["phi0"] = list(meta["phi0"]) + [p for p in om["phi0"] if p not in meta["phi0"]]
+    runs += list(other["runs"])
+    runs.sort(key=lambda r: (meta["phi0"].index(r["phi0"]), meta["laws"].index(r["law"]), -r["h"]))
+    return {"meta": meta, "runs": runs}
 
 
 def run_cases(cases, a, max_steps, initial_outer, overrides):
@@ -621,7 +679,7 @@ def transition_figure(rows, meta, path):
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.3))
     for k, h in enumerate(hs):
         rr = sorted([r for r in rows if r["h"] == h and r["complete"]], key=lambda r: r["phi0"])
-        cc = cmap(k / max(len(hs) - 1, 1))
+        cc = cmap(0.9 * k / max(len(hs) - 1, 1))  # viridis ends in a yellow too pale on white
         off = (k - 0.5 * (len(hs) - 1)) * 0.0006  # side by side, so that the bars can be told apart
         x = np.array([r["phi0"] - phi_c for r in rr]) + off
         ax[0].plot(x, [r["sigma_F"] for r in rr], "o-", color=cc, label=f"h = {h:g} d, Δt = {rr[0]['dt']:g} d/v")
