@@ -530,12 +530,15 @@ def main(argv=None):
             "max_steps": max_steps,
             "commit": commit, "csplow_tree_modified": dirty, "z_line_d": Z_LINE,
             "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
-    stem = "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + (
-        f"_{a.tag}" if a.tag else "") + ("_quick" if quick else "")
+    def study_stem(tag):
+        return "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + (
+            f"_{tag}" if tag else "") + ("_quick" if quick else "")
+
+    stem = study_stem(a.tag)
     if a.replot:
         old = stored_study(ap, stem)
         for tag in a.merge:
-            other = stored_study(ap, stem.removesuffix(f"_{a.tag}" if a.tag else "") + f"_{tag}")
+            other = stored_study(ap, study_stem(tag))
             try:
                 old = merged_study(old, other, tag)
             except ValueError as exc:
