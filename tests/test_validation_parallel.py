@@ -1,6 +1,7 @@
 """validation/parallel.py: a study's worker processes end with the study, however it is stopped."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -60,3 +61,21 @@ def test_workers_end_when_the_study_is_killed():
     finally:
         if study.poll() is None:
             study.kill()
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_progress_bar_moves_within_the_runs(tmp_path, jobs):
+    """The study's bar over its runs moves as the runs report their steps (in this process, or through the
+    workers' queue): two runs each reporting four quarters must show fractional counts between 0 and 2 on the
+    way, end at 2/2, and return both results."""
+    (tmp_path / "quarters.py").write_text(
+        "import time\nimport parallel\n\n\ndef quarters(x):\n    for _ in range(4):\n"
+        "        parallel.report(0.25)\n        time.sleep(0.6)\n    return x\n")
+    code = (f"import sys; sys.path[:0] = ['validation', {str(tmp_path)!r}]; import parallel, quarters; "
+            f"print(sorted(r for _, r in parallel.completed(quarters.quarters, [(1,), (2,)], {jobs}, progress=True)))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[1, 2]"
+    counts = [float(m) for m in re.findall(r"\| (\d+(?:\.\d+)?)/2 \[", proc.stderr)]
+    assert any(0 < c < 2 and c != 1 for c in counts), counts  # a fraction of a run, reported from inside it
+    assert counts == sorted(counts) and counts[-1] == 2.0, counts

@@ -123,7 +123,7 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
     t0 = time.perf_counter()
     rec = Recorder(0.5 * (phi0 + sc.material.phi_c), sc.fem.band_threshold)
     try:
-        r = run(sc, on_step=rec)
+        r = run(sc, on_step=parallel.reporting(rec, distance_d))
         row["error"] = None
     except (SimulationError, InputError, FloatingPointError, np.linalg.LinAlgError) as exc:
         r = None

@@ -83,7 +83,7 @@ def one(label, rheology, change, mode):
            "phi_split": phi_split, "plate_depth_m": d, "speed_m_s": sc.plate.speed, "error": None}
     t0 = time.perf_counter()
     try:
-        r = run(sc, on_step=on_step)
+        r = run(sc, on_step=parallel.reporting(on_step, sc.drag.distance / sc.plate.depth))
         row.update(elements=r.cost["elements"], cpu_s=r.cost["cpu_seconds"])
     except (SimulationError, InputError, FloatingPointError, np.linalg.LinAlgError) as exc:
         row["error"] = f"{type(exc).__name__}: {str(exc)[:300]}"

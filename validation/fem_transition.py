@@ -243,7 +243,7 @@ def one(phi0, speed, mode, rheology_change, wall_friction=None):
     t0, c0 = time.perf_counter(), time.process_time()
     fr = FrontRecorder(sc.fem.band_threshold)
     try:
-        r = run(sc, on_step=fr)
+        r = run(sc, on_step=parallel.reporting(fr, sc.drag.distance / sc.plate.depth))
     except (SimulationError, InputError, FloatingPointError, np.linalg.LinAlgError) as exc:
         row.update(error=f"{type(exc).__name__}: {str(exc)[:300]}", wall_s=time.perf_counter() - t0,
                    steps_done=len(fr.x_front))
