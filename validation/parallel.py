@@ -13,9 +13,9 @@ from __future__ import annotations
 import ctypes
 import multiprocessing as mp
 import os
+import queue
 import signal
 import sys
-import queue
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from csplow.progress import progress_bar
@@ -55,7 +55,7 @@ def _worker(parent, progress_queue):
 
 
 def _die_with_parent(parent):
-    """Worker initializer: on Linux the kernel sends the worker SIGTERM when the study's process dies, so that
+    """In each worker: on Linux the kernel sends the worker SIGTERM when the study's process dies, so that
     a study stopped with ``kill`` (which the pool cannot catch) does not leave its runs computing for an hour."""
     if sys.platform.startswith("linux"):
         try:
