@@ -544,8 +544,6 @@ def main(argv=None):
             except ValueError as exc:
                 ap.error(f"--merge {tag}: {exc}")
         write(stem, old["meta"], old["runs"], old["meta"]["phi0"], with_figure=not old["meta"].get("partial"))
-        if a.merge:
-            (FIG / f"{stem}.json").write_text(json.dumps(old, indent=1, default=lambda o: None))
         return
     kept, run_phis, run_laws = [], list(phis), list(laws)
     if a.add and (FIG / f"{stem}.json").exists():
