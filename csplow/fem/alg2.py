@@ -33,6 +33,12 @@ from .linalg import SaddleSolver
 
 SQ2 = np.sqrt(2.0)
 I_CAP = 0.5  # largest inertial number used in phi_eq(I) (reached only in the p -> 0 surface layer)
+# The largest relative residual of step 1's solve that ALG2 takes without PARDISO's refinement steps
+# (each one more back-substitution). PARDISO leaves 0.7-3e-6 on the plow's meshes, and at 1.3e-6 the
+# force of a 1 d plow run moved by 2.8e-5 (relative) against the 1e-3 tolerance, with the same
+# iterations and two thirds of the CPU (docs/fem.md "Discretisation"); the check still sends the
+# factorisations that need it (residuals 3-190 at h = 0.07 d) to refinement or SuperLU.
+SOLVE_CHECK = 1e-5
 
 
 def shear_stress(gd, p, phi, law, delta=0.0):
@@ -163,7 +169,8 @@ class ALG2:
             A = A + problem.plate_uzT_w @ (sp.diags(self.rb.ravel()) @ problem.plate_uz_op)
         self.A = A.tocsr()
         # factorised: the previous mesh's factorisation, re-used for this one (the moving top)
-        self.solver = SaddleSolver(self.A, D.B, problem.dirichlet, refinement=0, factorised=factorised)
+        self.solver = SaddleSolver(self.A, D.B, problem.dirichlet, refinement=0, factorised=factorised,
+                                   check=SOLVE_CHECK)
         self.setup_seconds = time.perf_counter() - t0
         self.p_floor, self.tol, self.max_iter, self.relax = p_floor, tol, max_iter, relax
         self.pmode, self.delta, self.anderson = pmode, float(delta), int(anderson)

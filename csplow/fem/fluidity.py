@@ -32,9 +32,10 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu
 
 from csplow import rheology
+
+from .linalg import SymmetricSolver
 
 
 class Fluidity:
@@ -84,6 +85,7 @@ class Fluidity:
         self.tol, self.max_newton = tol, max_newton
         self.g = None  # the last fluidity (dofs), kept as the next warm start
         self.newton_iterations = 0
+        self._direct = SymmetricSolver()  # the Jacobians are symmetric, on one pattern
 
     # -- nodal helpers --------------------------------------------------------------------------
     def to_nodes(self, f_q):
@@ -161,7 +163,7 @@ class Fluidity:
         return self._newton(g, residual, scale, jacobian)
 
     def _linear_solve(self, J, b):
-        return splu(J.tocsc()).solve(b)
+        return self._direct.solve(J, b)
 
     def _newton(self, g, residual, scale, jacobian):
         """Newton on F(g) = 0 from ``g`` with g ≥ 0 kept by clipping and a backtracking line search;
@@ -287,8 +289,7 @@ class FluidityDG(Fluidity):
 
     def _linear_solve(self, J, b):
         # GMRES preconditioned by J's own 3x3 element blocks: where ξ < h the coupling c = 1/ξ² makes the
-        # blocks dominate and a few iterations do; a direct solve (minimum degree on A^T + A: the matrix is
-        # symmetric in structure) where they do not
+        # blocks dominate and a few iterations do; a direct LDLᵀ solve (J is symmetric) where they do not
         from scipy.sparse.linalg import LinearOperator, gmres
 
         e = self.dofs
@@ -303,7 +304,7 @@ class FluidityDG(Fluidity):
                         M=LinearOperator(J.shape, prec, dtype=float))
         if info == 0:
             return x
-        return splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A").solve(b)
+        return self._direct.solve(J, b)
 
     def to_quadrature(self, g):
         return np.maximum(np.einsum("eqk,ek->eq", self.P, g[self.dofs]), 0.0)

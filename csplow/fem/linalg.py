@@ -102,17 +102,107 @@ class Factorised:
             pass
 
 
+class SymmetricSolver:
+    """x = J⁻¹ b for a sequence of real symmetric sparse matrices J that share one sparsity pattern
+    (the Jacobians of a Newton iteration, K + diag(d) for a fixed K).
+
+    PARDISO's LDLᵀ with Bunch-Kaufman pivoting (mtype −2: J may be indefinite), its upper triangle
+    passed; the fill-reducing ordering and symbolic factorisation (phase 11) are done once per
+    pattern and every matrix costs one numerical factorisation and solve (phase 23). Why: the nonlocal
+    fluidity's Newton factorises a new Jacobian several thousand times per plow run, and SuperLU's
+    ``splu`` (which orders and analyses every time) was 3-6x slower on them
+    (``python validation/bench_fluidity_solve.py``). Each solution's residual is checked (one product
+    with J); where it exceeds ``check`` (relative), SuperLU's solution is returned instead and counted
+    in ``fallbacks``, as is every solve of a matrix whose pattern lacks a diagonal entry (PARDISO's
+    symmetric factorisations need it stored); ``analyses`` counts the patterns analysed. Without
+    pypardiso every solve is SuperLU's.
+
+    >>> import scipy.sparse as sp
+    >>> K = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(5, 5), format="csr")
+    >>> s = SymmetricSolver()
+    >>> x = s.solve(K + sp.diags([-3.0] * 5), np.ones(5))     # indefinite: eigenvalues -2.7 ... 0.7
+    >>> bool(np.allclose((K - 3.0 * sp.eye(5)) @ x, 1.0)), s.fallbacks
+    (True, 0)
+    """
+
+    def __init__(self, check: float = 1e-10):
+        self.check = check
+        self.fallbacks = self.solves = self.analyses = 0
+        self._ps = None
+        self._pattern = None  # (indptr, indices) of the analysed J
+        self._upper = None  # positions of J's upper triangle in J.data
+        try:
+            import pypardiso
+
+            self._ps = pypardiso.PyPardisoSolver(mtype=-2)
+            for i, val in ((1, 1), (2, 2), (8, 0), (10, 8), (11, 1), (13, 1)):
+                self._ps.set_iparm(i, val)
+        except ImportError:  # pragma: no cover - pypardiso is a dependency on x86_64
+            self._ps = None
+
+    def _analyse(self, J: sp.csr_matrix) -> bool:
+        """Order and analyse J's pattern; False (nothing analysed) where a diagonal entry is not stored,
+        which PARDISO's symmetric solvers need (a zero there must be stored explicitly)."""
+        rows = np.repeat(np.arange(J.shape[0]), np.diff(J.indptr))
+        self._pattern = (J.indptr.copy(), J.indices.copy())
+        if np.count_nonzero(J.indices == rows) < J.shape[0]:
+            self._upper = None
+            return False
+        self._upper = np.flatnonzero(J.indices >= rows)
+        self._U = sp.csr_matrix((J.data[self._upper], J.indices[self._upper],
+                                 np.r_[0, np.cumsum(np.bincount(rows[self._upper], minlength=J.shape[0]))]),
+                                shape=J.shape)
+        self._ps.set_phase(11)
+        self._ps._call_pardiso(self._U, np.zeros(J.shape[0]))
+        self.analyses += 1
+        return True
+
+    def _superlu(self, J, b):
+        self.fallbacks += 1
+        return splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A").solve(b)
+
+    def solve(self, J: sp.spmatrix, b: np.ndarray) -> np.ndarray:
+        J = sp.csr_matrix(J)
+        J.sort_indices()
+        self.solves += 1
+        if self._ps is None:
+            return splu(J.tocsc(), permc_spec="MMD_AT_PLUS_A").solve(b)
+        pat = self._pattern
+        if pat is None or not (np.array_equal(pat[0], J.indptr) and np.array_equal(pat[1], J.indices)):
+            self._analyse(J)
+        if self._upper is None:
+            return self._superlu(J, b)
+        self._U.data[:] = J.data[self._upper]
+        self._ps.set_phase(23)
+        x = self._ps._call_pardiso(self._U, np.ascontiguousarray(b, dtype=np.float64))
+        if not np.linalg.norm(J @ x - b) <= self.check * max(np.linalg.norm(b), 1e-300):
+            return self._superlu(J, b)
+        return x
+
+    def free(self):
+        """Release PARDISO's factors and handle (MKL's memory, unseen by Python's collector)."""
+        if self._ps is not None:
+            self._ps.free_memory(everything=True)
+            self._ps = None
+
+    def __del__(self):
+        try:
+            self.free()
+        except Exception:  # pragma: no cover - at interpreter exit MKL may already be unloaded
+            pass
+
+
 class SaddleSolver:
     """Solves  [A  -B^T; -B  0] [u; p] = [f; -G]  with Dirichlet velocity dofs eliminated.
 
     ``A`` (nu x nu) symmetric velocity block, ``B`` (np x nu) with B[k, i] = int s_k div v_i.
     One factorisation; ``solve`` takes the right-hand sides and the Dirichlet values. ``factorised``: a
     :class:`Factorised` to re-factorise for this system instead of a new one (its PARDISO handle and
-    memory are re-used: the moving top builds a system per step).
+    memory are re-used: the moving top builds a system per step; it keeps its own ``check``).
     """
 
     def __init__(self, A, B, dirichlet: np.ndarray, penalty_pressure: float = 0.0, Mp=None, refinement: int = 2,
-                 factorised: Factorised | None = None):
+                 factorised: Factorised | None = None, check: float = 1e-6):
         nu = A.shape[0]
         self.nu, self.np_ = nu, B.shape[0]
         mask = np.ones(nu, dtype=bool)
@@ -129,7 +219,8 @@ class SaddleSolver:
         if penalty_pressure:
             C = -penalty_pressure * Mp
         K = sp.bmat([[Aff, -Bf.T], [-Bf, C]], format="csr")
-        self.fact = Factorised(K, refinement=refinement) if factorised is None else factorised.refactorise(K)
+        self.fact = (Factorised(K, refinement=refinement, check=check) if factorised is None
+                     else factorised.refactorise(K))
 
     def solve(self, f: np.ndarray, G: np.ndarray, u_dir: np.ndarray):
         """f: velocity load (nu,), G: int g s_k (np,), u_dir: values at the Dirichlet dofs."""
