@@ -9,7 +9,24 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 
-class Factorised:
+class _PardisoHandle:
+    """What owns a PARDISO handle ``_ps`` (None once freed, or without pypardiso) releases it."""
+
+    def free(self):
+        """Release PARDISO's factors and handle (they live in MKL's memory, which Python's collector does
+        not see: a run that builds a new solver every step and never frees the old one runs out of memory)."""
+        if self._ps is not None:
+            self._ps.free_memory(everything=True)
+            self._ps = None
+
+    def __del__(self):
+        try:
+            self.free()
+        except Exception:  # pragma: no cover - at interpreter exit MKL may already be unloaded
+            pass
+
+
+class Factorised(_PardisoHandle):
     """LU (PARDISO, real unsymmetric) of a sparse matrix; ``solve(b)`` re-uses the factors.
 
     Every factorisation is checked with one random right-hand side: where the relative residual of
@@ -88,21 +105,8 @@ class Factorised:
         x = self._ps._call_pardiso(self.A, np.ascontiguousarray(b, dtype=np.float64))
         return x
 
-    def free(self):
-        """Release PARDISO's factors and handle (they live in MKL's memory, which Python's collector does
-        not see: a run that builds a new solver every step and never frees the old one runs out of memory)."""
-        if self._ps is not None:
-            self._ps.free_memory(everything=True)
-            self._ps = None
 
-    def __del__(self):
-        try:
-            self.free()
-        except Exception:  # pragma: no cover - at interpreter exit MKL may already be unloaded
-            pass
-
-
-class SymmetricSolver:
+class SymmetricSolver(_PardisoHandle):
     """x = J⁻¹ b for a sequence of real symmetric sparse matrices J that share one sparsity pattern
     (the Jacobians of a Newton iteration, K + diag(d) for a fixed K).
 
@@ -178,18 +182,6 @@ class SymmetricSolver:
         if not np.linalg.norm(J @ x - b) <= self.check * max(np.linalg.norm(b), 1e-300):
             return self._superlu(J, b)
         return x
-
-    def free(self):
-        """Release PARDISO's factors and handle (MKL's memory, unseen by Python's collector)."""
-        if self._ps is not None:
-            self._ps.free_memory(everything=True)
-            self._ps = None
-
-    def __del__(self):
-        try:
-            self.free()
-        except Exception:  # pragma: no cover - at interpreter exit MKL may already be unloaded
-            pass
 
 
 class SaddleSolver:
