@@ -2,11 +2,28 @@
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
+
+
+def new_pardiso(mtype: int):
+    """A pypardiso solver of matrix type ``mtype``, or None without pypardiso.
+
+    pypardiso looks for MKL's library on every construction (find_library, then a recursive glob of
+    the prefix: 1.3-2.3 s here, more than a small factorisation); the path it found is put in
+    ``PYPARDISO_MKL_RT``, pypardiso's own setting for it, so that later solvers open it directly
+    (a fluidity solver is built per step with the moving top)."""
+    try:
+        import pypardiso
+    except ImportError:  # pragma: no cover - pypardiso is a dependency on x86_64
+        return None
+    ps = pypardiso.PyPardisoSolver(mtype=mtype)
+    os.environ.setdefault("PYPARDISO_MKL_RT", ps.libmkl._name)
+    return ps
 
 
 class _PardisoHandle:
@@ -52,12 +69,7 @@ class Factorised(_PardisoHandle):
         self.fallback, self.solves = None, 0
         t0 = time.perf_counter()
         if self._ps is None:
-            try:
-                import pypardiso
-
-                self._ps = pypardiso.PyPardisoSolver(mtype=11)
-            except ImportError:  # pragma: no cover - pypardiso is a dependency on x86_64
-                self._ps = None
+            self._ps = new_pardiso(11)
         if self._ps is not None:
             # saddle-point systems: MKL's defaults (iparm(1) = 0) lose accuracy on the zero pressure
             # block (the Stokes MMS stalls at 1e-2); explicit scaling + weighted matching (11, 13),
@@ -132,17 +144,12 @@ class SymmetricSolver(_PardisoHandle):
     def __init__(self, check: float = 1e-10):
         self.check = check
         self.fallbacks = self.solves = self.analyses = 0
-        self._ps = None
         self._pattern = None  # (indptr, indices) of the analysed J
         self._upper = None  # positions of J's upper triangle in J.data
-        try:
-            import pypardiso
-
-            self._ps = pypardiso.PyPardisoSolver(mtype=-2)
+        self._ps = new_pardiso(-2)
+        if self._ps is not None:
             for i, val in ((1, 1), (2, 2), (8, 0), (10, 8), (11, 1), (13, 1)):
                 self._ps.set_iparm(i, val)
-        except ImportError:  # pragma: no cover - pypardiso is a dependency on x86_64
-            self._ps = None
 
     def _analyse(self, J: sp.csr_matrix) -> bool:
         """Order and analyse J's pattern; False (nothing analysed) where a diagonal entry is not stored,
