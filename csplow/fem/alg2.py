@@ -34,9 +34,9 @@ from .linalg import SaddleSolver
 SQ2 = np.sqrt(2.0)
 I_CAP = 0.5  # largest inertial number used in phi_eq(I) (reached only in the p -> 0 surface layer)
 # The largest relative residual of step 1's solve that ALG2 takes without PARDISO's refinement steps
-# (each one more back-substitution). PARDISO leaves 0.7-3e-6 on the plow's meshes, and at 1.3e-6 the
+# (each one more back-substitution). PARDISO leaves 0.5-4e-6 on most of the plow's meshes, and at 1.3e-6 the
 # force of a 1 d plow run moved by 2.8e-5 (relative) against the 1e-3 tolerance, with the same
-# iterations and two thirds of the CPU (docs/fem.md "Discretisation"); the check still sends the
+# iterations and 0.72x the CPU (validation/bench_alg2_refinement.py); the check still sends the
 # factorisations that need it (residuals 3-190 at h = 0.07 d) to refinement or SuperLU.
 SOLVE_CHECK = 1e-5
 
