@@ -3,7 +3,7 @@ r"""ALG2's Stokes solves with and without PARDISO's iterative refinement: what t
 Question. Step 1 of every ALG2 iteration is one back-substitution with the run's single PARDISO
 factorisation. Each factorisation is checked on one random right-hand side; where its relative residual
 exceeds ``csplow.fem.alg2.SOLVE_CHECK`` PARDISO's refinement is switched on (two more back-substitutions
-per solve) or, failing that, SuperLU takes over. Without refinement PARDISO leaves 0.7-3·10⁻⁶ on the
+per solve) or, failing that, SuperLU takes over. Without refinement PARDISO leaves 0.5-4·10⁻⁶ on most of the
 plow's meshes: with the old threshold of 10⁻⁶ most runs were refined, with 10⁻⁵ (now) most are not.
 Does the refinement change the answer by anything the nonlinear tolerance does not already exceed?
 

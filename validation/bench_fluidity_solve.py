@@ -97,7 +97,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--levels", type=float, nargs="+", default=[0.14, 0.07, 0.05])
     ap.add_argument("--end-to-end", action="store_true", help="also time the whole initial state both ways")
-    ap.add_argument("--quick", action="store_true", help="h = 0.14 d only, 200 systems (CI)")
+    ap.add_argument("--quick", action="store_true", help="h = 0.14 d only, 200 systems (a smoke run)")
     a = ap.parse_args(argv)
     if any(h <= 0 for h in a.levels):
         ap.error("--levels are mesh sizes in plate depths, > 0")

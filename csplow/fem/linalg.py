@@ -151,14 +151,14 @@ class SymmetricSolver(_PardisoHandle):
             for i, val in ((1, 1), (2, 2), (8, 0), (10, 8), (11, 1), (13, 1)):
                 self._ps.set_iparm(i, val)
 
-    def _analyse(self, J: sp.csr_matrix) -> bool:
-        """Order and analyse J's pattern; False (nothing analysed) where a diagonal entry is not stored,
+    def _analyse(self, J: sp.csr_matrix):
+        """Order and analyse J's pattern; nothing (``_upper`` None) where a diagonal entry is not stored,
         which PARDISO's symmetric solvers need (a zero there must be stored explicitly)."""
         rows = np.repeat(np.arange(J.shape[0]), np.diff(J.indptr))
         self._pattern = (J.indptr.copy(), J.indices.copy())
         if np.count_nonzero(J.indices == rows) < J.shape[0]:
             self._upper = None
-            return False
+            return
         self._upper = np.flatnonzero(J.indices >= rows)
         self._U = sp.csr_matrix((J.data[self._upper], J.indices[self._upper],
                                  np.r_[0, np.cumsum(np.bincount(rows[self._upper], minlength=J.shape[0]))]),
@@ -166,7 +166,6 @@ class SymmetricSolver(_PardisoHandle):
         self._ps.set_phase(11)
         self._ps._call_pardiso(self._U, np.zeros(J.shape[0]))
         self.analyses += 1
-        return True
 
     def _superlu(self, J, b):
         self.fallbacks += 1
