@@ -450,7 +450,7 @@ def figure(rows, meta, path):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="2 coarse levels, dense phi0, 6 steps (about 3 min on one core)")
+    ap.add_argument("--quick", action="store_true", help="2 coarse levels, dense phi0, 6 steps (about 80 s on one core)")
     ap.add_argument("--levels", type=float, nargs="+", default=None)
     ap.add_argument("--phi0", type=float, nargs="+", default=None)
     ap.add_argument("--scene", default="paper-bulk", help="shipped scene name or path (default paper-bulk)")

@@ -30,7 +30,7 @@ dilated material and cutting dense bed, as the wedge's cycle does. The resolved 
 at 0.101-0.106: it erodes the dense bed continuously, and the force is steady.
 
 Run alone:  python validation/fem_power_budget.py [--quick] [--jobs 2]     (--replot: from the json)
-            (--quick: paper-bulk only, h = 0.14 d, 1 d of drag, about 4 min on one core)
+            (--quick: paper-bulk only, h = 0.14 d, 1 d of drag, about 2 min on one core)
             python validation/fem_power_budget.py --K-scan 2.19 4.38 8.76 --jobs 2
             (the 16-grain plate, nonlocal, at other dilatancy constants K: does the dense share follow
             the half-dilation strain ln 2/(K φ0)?)
