@@ -251,14 +251,7 @@ class Scene:
 
     def with_overrides(self, assignments: list[str]) -> "Scene":
         """Apply command-line ``key=value`` strings; values are parsed as TOML values."""
-        changes = {}
-        for item in assignments:
-            key, sep, text = item.partition("=")
-            key, text = key.strip(), text.strip()
-            if not sep or not key or not text:
-                raise InputError(f"--set {item!r}: expected key=value, e.g. --set material.phi0=0.61")
-            changes[key] = _parse_value(text)
-        return self.with_values(changes)
+        return self.with_values(parse_assignments(assignments))
 
     # -- derived quantities used by every model -------------------------------------------------
     @property
@@ -273,6 +266,23 @@ class Scene:
 
     def __repr__(self) -> str:
         return f"Scene({self.name!r}, model={self.model!r})"
+
+
+def parse_assignments(assignments: list[str]) -> dict[str, Any]:
+    """Command-line ``key=value`` strings as dotted-key changes, each value parsed as a TOML value (so an
+    integer stays an integer and a bare word is a string); the scene validates them when applied.
+
+    >>> parse_assignments(["fem.tolerance=5e-4", "fem.max_iterations=20000", "model=fem"])
+    {'fem.tolerance': 0.0005, 'fem.max_iterations': 20000, 'model': 'fem'}
+    """
+    changes = {}
+    for item in assignments:
+        key, sep, text = item.partition("=")
+        key, text = key.strip(), text.strip()
+        if not sep or not key or not text:
+            raise InputError(f"--set {item!r}: expected key=value, e.g. --set material.phi0=0.61")
+        changes[key] = _parse_value(text)
+    return changes
 
 
 def _parse_value(text: str) -> Any:

@@ -49,6 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from csplow import analysis, load_scene
+from csplow.scene import parse_assignments
 from csplow.errors import InputError, SimulationError
 from csplow.fem.band import Z_LINE, band_width, speed_profile
 from csplow.fem.power import power_balance
@@ -186,14 +187,6 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
         row["profile"] = {"x_d": [round(float(v), 5) for v in xs[keep]], "s": [round(float(v), 5) for v in s[keep]],
                           "theta_deg": th, "x_at_d": row["travel_d"]}
     return row
-
-
-def _is_number(text):
-    try:
-        float(text)
-        return True
-    except ValueError:
-        return False
 
 
 # ------------------------------------------------------------------------------------------ orders
@@ -482,13 +475,8 @@ def main(argv=None):
         ap.error(f"--jobs must be >= 1, got {a.jobs}")
     quick = a.quick
     levels = a.levels or ([0.14, 0.1] if quick else [0.14, 0.1, 0.07, 0.05])
-    overrides = {}
-    for kv in a.overrides:
-        k_, sep, v_ = kv.partition("=")
-        if not sep:
-            ap.error(f"--set needs KEY=VALUE, got {kv!r}")
-        overrides[k_.strip()] = float(v_) if _is_number(v_) else v_.strip()
     try:
+        overrides = parse_assignments(a.overrides)
         sc0 = load_scene(a.scene).with_values(overrides)  # the scene validates every value, fem.top included
     except InputError as exc:
         ap.error(str(exc))

@@ -80,6 +80,7 @@ import numpy as np
 
 from csplow import analysis, load_scene
 from csplow.errors import InputError, SimulationError
+from csplow.scene import parse_assignments
 from csplow.wedge import model as wedge
 
 import parallel  # validation/parallel.py, beside this script
@@ -634,15 +635,10 @@ def main(argv=None):
     import csplow
 
     mode = dict(QUICK if a.quick else FULL)
-    overrides = {}
-    for kv in a.overrides:
-        k_, sep, v_ = kv.partition("=")
-        if not sep:
-            ap.error(f"--set needs KEY=VALUE, got {kv!r}")
-        try:
-            overrides[k_.strip()] = float(v_)
-        except ValueError:
-            overrides[k_.strip()] = v_.strip()
+    try:
+        overrides = parse_assignments(a.overrides)
+    except InputError as exc:
+        ap.error(str(exc))
     if overrides and not a.tag:
         ap.error("--set changes the scene: name the variant with --tag, so the default results are kept")
     mode["overrides"] = overrides
