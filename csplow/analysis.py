@@ -197,6 +197,94 @@ def oscillation_length(x, F_D, hysteresis: float = 0.0) -> tuple[float | None, i
     return float(np.mean(np.diff(c))), int(c.size)
 
 
+def event_crossings(x, F_D, hysteresis: float = 0.0) -> np.ndarray:
+    """The crossings of F_D through its mean that mark the events: the positive-slope ones or the
+    negative-slope ones, whichever F_D passes more steeply (median |dF_D/dx| of the sample interval
+    each lies in). A stick-slip record crosses slowly while it loads and fast when a band gives way, so
+    these crossings bound whole load–release cycles; the paper's positive crossings of such a record
+    cut each rise in two, and neighbouring stretches between them then share an event.
+
+    >>> x = np.linspace(0.0, 4.0, 4000, endpoint=False)
+    >>> F = np.mod(x, 1.0)                                  # slow rise, sudden drop at x = 1, 2, 3
+    >>> [round(float(c), 2) for c in positive_crossings(x, F)], [round(float(c), 2) for c in event_crossings(x, F)]
+    ([0.5, 1.5, 2.5, 3.5], [1.0, 2.0, 3.0])
+    """
+    x = _displacement(x)
+    F_D = _as_record("F_D", F_D, x.size)
+    rising = positive_crossings(x, F_D, hysteresis)
+    falling = positive_crossings(x, 2.0 * F_D.mean() - F_D, hysteresis)
+
+    def steepness(c):
+        if c.size == 0:
+            return 0.0
+        i = np.clip(np.searchsorted(x, c), 1, x.size - 1)
+        return float(np.median(np.abs(F_D[i] - F_D[i - 1]) / np.maximum(x[i] - x[i - 1], 1e-300)))
+
+    return rising if steepness(rising) >= steepness(falling) else falling
+
+
+def delta_L_standard_error(x, F_D, hysteresis: float = 0.0) -> float | None:
+    """Standard error of ΔL: s/√m for the m spacings between consecutive :func:`event_crossings` (s their
+    sample standard deviation), i.e. the error of the mean period between events, each period taken as
+    independent of the next, as the paper's renewals are. A strictly periodic record gives 0. ``None``
+    below three event crossings (one spacing has no spread).
+
+    A sawtooth whose teeth are 1.0, 1.2, 0.8 and 1.0 long in turn (s = 0.163, m = 4, s/√m = 0.0816):
+
+    >>> x = np.linspace(0.0, 4.6, 4601)
+    >>> drops = np.array([-0.7, 0.3, 1.3, 2.5, 3.3, 4.3, 5.3])
+    >>> F = np.mod(np.interp(x, drops, np.arange(-1.0, 6.0)), 1.0)
+    >>> round(delta_L_standard_error(x, F), 4)
+    0.0816
+    """
+    c = event_crossings(x, F_D, hysteresis)
+    if c.size < 3:
+        return None
+    spacing = np.diff(c)
+    return float(spacing.std(ddof=1) / math.sqrt(spacing.size))
+
+
+def sigma_F_standard_error(x, F_D, hysteresis: float = 0.0) -> float | None:
+    """Standard error of σ_F by batch means over the record's load–release cycles (batches = the
+    stretches between consecutive :func:`event_crossings`, so that each batch holds one event and the
+    batches are close to independent, as renewals are).
+
+    With v_i the mean of (F_D − ⟨F_D⟩)² over the n_i samples of cycle i (m cycles, N = Σ n_i) and
+    v̄ = Σ n_i v_i / N, the ratio estimator's variance gives
+    SE(σ_F²)² = m/(m − 1) · Σ (n_i/N)² (v_i − v̄)², and the delta method SE(σ_F) = SE(σ_F²)/(2 σ_F).
+    The samples before the first crossing and after the last belong to σ_F but to no batch. ``None``
+    below three event crossings (two cycles); 0 for a strictly periodic record. Checked against the
+    spread of σ_F over many records of random events in ``tests/test_analysis.py``.
+
+    Three unit cycles of amplitudes 1, 3, 1 inside a record of σ_F = √(5/2) (v = 1/2, 9/2, 1/2;
+    SE(σ_F²) = 4/3, so SE(σ_F) = (4/3)/(2√(5/2)) = 0.422):
+
+    >>> x = np.linspace(0.0, 4.0, 4001)
+    >>> F = np.sin(2 * np.pi * (x - 0.5)) * np.where(np.floor(x - 0.5) % 2 == 0, 1.0, 3.0)
+    >>> round(sigma_F(F) ** 2, 3), round(sigma_F_standard_error(x, F), 3)
+    (2.5, 0.422)
+    """
+    x = _displacement(x)
+    F_D = _as_record("F_D", F_D, x.size)
+    c = event_crossings(x, F_D, hysteresis)
+    if c.size < 3:
+        return None
+    sigma = sigma_F(F_D)
+    sq = (F_D - F_D.mean()) ** 2
+    cycle = np.searchsorted(c, x, side="right")  # 1 … m inside the cycles
+    inside = (cycle >= 1) & (cycle < c.size)
+    n = np.bincount(cycle[inside], minlength=c.size)[1:]
+    keep = n > 0
+    v = np.bincount(cycle[inside], weights=sq[inside], minlength=c.size)[1:][keep] / n[keep]
+    n, m = n[keep], int(keep.sum())
+    if m < 2:
+        return None
+    w = n / n.sum()
+    v_bar = float(np.sum(w * v))
+    se_var = math.sqrt(m / (m - 1) * float(np.sum(w**2 * (v - v_bar) ** 2)))
+    return se_var / (2.0 * sigma)
+
+
 def delta_A_over_AP(y, h_before, h_after, width: float, depth: float) -> float:
     """ΔA/A_P from surface profiles h(y) across the trough before and after plowing (trapezoid rule).
 
@@ -290,10 +378,12 @@ def analyze_record(rec: Record, depth: float, width: float | None = None, speed:
         "mean_force_N": float(F_D.mean()),
         "sigma_F_N": sigma_F(F_D),
         "sigma_F_halves_N": None,
+        "sigma_F_standard_error_N": sigma_F_standard_error(x, F_D, hysteresis),
         "F_D_min_N": float(F_D.min()),
         "F_D_max_N": float(F_D.max()),
         "delta_L_m": dL,
         "delta_L_over_d": None if dL is None else dL / depth,
+        "delta_L_standard_error_m": delta_L_standard_error(x, F_D, hysteresis),
         "n_positive_crossings": n_cross,
         "mean_F_z_N": None if rec.F_z is None else float(np.mean(_as_record("F_z", rec.F_z, x.size))),
         "stationary_fraction": None,
@@ -314,6 +404,8 @@ def analyze_record(rec: Record, depth: float, width: float | None = None, speed:
         scale = bulk_density * gravity * width * depth**2
         out["mean_force_over_rho_g_W_d2"] = out["mean_force_N"] / scale
         out["sigma_F_over_rho_g_W_d2"] = out["sigma_F_N"] / scale
+        se = out["sigma_F_standard_error_N"]
+        out["sigma_F_standard_error_over_rho_g_W_d2"] = None if se is None else se / scale
     return out
 
 

@@ -58,15 +58,20 @@ def _cmd_run(args) -> int:
     out = _out_dir(args.out, scene, scene.model, args.resume)
     result = run(scene, out_dir=out, progress=None if not args.quiet else False)
     s = result.summary
-    dL = s["delta_L_m"]
     print(f"{scene.name} ({scene.model}): mean F_D = {s['mean_force_N']:.4g} N, {_sigma_text(s)}, "
-          f"delta_L = {'none' if dL is None else f'{dL:.4g} m'}, cpu {s['cpu_seconds']:.3g} s -> {out}")
+          f"delta_L = {_delta_L_text(s)}, cpu {s['cpu_seconds']:.3g} s -> {out}")
     return 0
 
 
 def _sigma_text(s) -> str:
-    halves = s.get("sigma_F_halves_N")
-    return f"sigma_F = {s['sigma_F_N']:.3g} N" + (f" (halves {halves[0]:.3g}, {halves[1]:.3g})" if halves else "")
+    halves, se = s.get("sigma_F_halves_N"), s.get("sigma_F_standard_error_N")
+    return (f"sigma_F = {s['sigma_F_N']:.3g}" + (f" +- {se:.2g}" if se is not None else "") + " N"
+            + (f" (halves {halves[0]:.3g}, {halves[1]:.3g})" if halves else ""))
+
+
+def _delta_L_text(s) -> str:
+    dL, se = s["delta_L_m"], s.get("delta_L_standard_error_m")
+    return "none" if dL is None else f"{dL:.4g}" + (f" +- {se:.2g}" if se is not None else "") + " m"
 
 
 def _cmd_analyze(args) -> int:
@@ -80,9 +85,8 @@ def _cmd_analyze(args) -> int:
     if out.exists() and any(out.iterdir()):
         raise InputError(f"--out {out}: exists and is not empty; choose a new folder")
     output.write_analysis(out, rec, summary, args.depth, Path(args.forces).name)
-    dL = summary["delta_L_m"]
     print(f"mean F_D = {summary['mean_force_N']:.4g} N, {_sigma_text(summary)}, "
-          f"delta_L = {'none' if dL is None else f'{dL:.4g} m'} -> {out}")
+          f"delta_L = {_delta_L_text(summary)} -> {out}")
     return 0
 
 

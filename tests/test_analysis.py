@@ -153,3 +153,61 @@ def test_force_drops_are_the_sawtooths_teeth():
     assert an.force_drops(x, saw, 1.5 * A)[0].size == 0
     with pytest.raises(an.AnalysisError, match="min_drop"):
         an.force_drops(x, saw, 0.0)
+
+
+def random_events(rng, cycles, reverse=False, per_unit=200):
+    """A stick-slip record of ``cycles`` whole events plus a half at each end: tooth k lasts p_k
+    (uniform on 0.7-1.3) and rises by a_k (log-normal, 40 %) before it drops; ``reverse``: sudden rise,
+    slow fall."""
+    p, a = rng.uniform(0.7, 1.3, cycles + 2), rng.lognormal(0.0, 0.4, cycles + 2)
+    starts = np.concatenate(([0.0], np.cumsum(p))) - 0.5 * p[0]
+    x = np.linspace(0.0, starts[-2], int(starts[-2] * per_unit))
+    k = np.clip(np.searchsorted(starts, x, side="right") - 1, 0, cycles + 1)
+    tooth = a[k] * ((x - starts[k]) / p[k] - 0.5)
+    return x, 3.0 + (-tooth if reverse else tooth)
+
+
+def test_event_crossings_bound_whole_teeth():
+    """A sawtooth drops through its mean at its ends and rises through it mid-tooth: the event crossings
+    are the drops (at the period's ends to one sample, the record's last sample one of them), the paper's
+    positive crossings the mid-rises; a reversed sawtooth (sudden rise) has its positive crossings as events."""
+    x, F, drift = sawtooth_record()
+    FD = F - drift + 5.0
+    ev = an.event_crossings(x, FD)
+    dx = x[1] - x[0]
+    assert ev.size == 10 and np.abs(ev - P * np.arange(1, 11)).max() < 2 * dx
+    assert np.abs(an.positive_crossings(x, FD) - P * (np.arange(10) + 0.5)).max() < 2 * dx
+    rev = 10.0 - FD
+    assert an.event_crossings(x, rev) == pytest.approx(an.positive_crossings(x, rev))
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_standard_errors_match_the_spread_over_records(reverse):
+    """Over 400 records of 6 random events each (periods ±30 %, heights ±40 %), the root-mean-square of
+    each record's standard error of σ_F and of ΔL equals the spread (standard deviation) of σ_F and ΔL
+    between the records within 15 % (the estimates' own sampling error at 400 records is ≈ 4 %); with the
+    paper's positive crossings as batch ends the σ_F estimate of the sudden-drop records would be 1.65×
+    too small."""
+    rng = np.random.default_rng(11)
+    s, se_s, dL, se_dL = [], [], [], []
+    for _ in range(400):
+        x, F = random_events(rng, 6, reverse)
+        s.append(an.sigma_F(F))
+        se_s.append(an.sigma_F_standard_error(x, F))
+        dL.append(an.oscillation_length(x, F)[0])
+        se_dL.append(an.delta_L_standard_error(x, F))
+    assert np.std(s, ddof=1) / np.sqrt(np.mean(np.square(se_s))) == pytest.approx(1.0, abs=0.15)
+    assert np.std(dL, ddof=1) / np.sqrt(np.mean(np.square(se_dL))) == pytest.approx(1.0, abs=0.15)
+
+
+def test_standard_errors_of_a_strict_period_and_of_too_few_events():
+    """A strictly periodic sawtooth has no spread between its cycles (both errors 0 to round-off of the
+    sampling grid); a record with two event crossings has no error estimate (None), nor a steady one."""
+    x, F, drift = sawtooth_record()
+    FD = F - drift + 5.0
+    assert an.sigma_F_standard_error(x, FD) < 1e-3 * an.sigma_F(FD)
+    assert an.delta_L_standard_error(x, FD) < 0.05 * (x[1] - x[0])
+    short = x < 2.5 * P
+    assert an.sigma_F_standard_error(x[short], FD[short]) is None
+    assert an.delta_L_standard_error(x[short], FD[short]) is None
+    assert an.sigma_F_standard_error(x, np.full(x.size, 2.0)) is None

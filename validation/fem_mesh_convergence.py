@@ -277,6 +277,44 @@ def event_spacings(row):
     return np.diff(analysis.positive_crossings(x, FD))
 
 
+def window_errors(row):
+    """(SE of σ_F, SE of ΔL/d) over the second half of a run's record, by csplow.analysis's batch means
+    over its load–release cycles; ``None`` for one where the window holds fewer than three event
+    crossings, and both ``None`` for a record that does not oscillate."""
+    x, F = _second_half(row)
+    if not oscillates(row):
+        return None, None
+    try:
+        FD = analysis.drag_force(x, F)
+        return analysis.sigma_F_standard_error(x, FD), analysis.delta_L_standard_error(x, FD)
+    except analysis.AnalysisError:
+        return None, None
+
+
+def level_differences(rows, key):
+    """For each (φ0, law) with two or more levels whose force oscillates: the change of ``key`` ("sigma_F"
+    or "delta_L_d") from each level to the next finer one, over the two standard errors combined
+    (√(SE₁² + SE₂²)); |z| ≲ 2 is a change the windows' few events cannot tell from sampling error. A
+    drift made of steps each within the noise shows in the second list: every coarser level against the
+    finest one.
+    Returns [(φ0, law, successive [(h_coarse, h_fine, change, z or None), ...], to_finest [...]), ...]."""
+    pick = 0 if key == "sigma_F" else 1
+    out = []
+    for phi0, law in sorted({(r["phi0"], r["law"]) for r in rows}, key=lambda c: (-c[0], c[1])):
+        rr = sorted((r for r in rows if r["phi0"] == phi0 and r["law"] == law and oscillates(r)),
+                    key=lambda r: -r["h"])
+
+        def step(a, b):
+            ea, eb = window_errors(a)[pick], window_errors(b)[pick]
+            change = b[key] - a[key]
+            z = change / math.hypot(ea, eb) if ea is not None and eb is not None and math.hypot(ea, eb) > 0 else None
+            return a["h"], b["h"], change, z
+
+        if len(rr) >= 2:
+            out.append((phi0, law, [step(a, b) for a, b in zip(rr, rr[1:])], [step(a, rr[-1]) for a in rr[:-2]]))
+    return out
+
+
 def markdown(rows, conv, meta):
     L = [f"FEM mesh convergence ({meta['mode']} mode, `{meta['command']}`), {meta['scene']} scene "
          f"({meta['top']} top" + (f", v = {meta['plate_speed']:.4g} m/s, Fr = v/√(gd) = {meta['froude']:.3g}"
@@ -288,7 +326,7 @@ def markdown(rows, conv, meta):
          "share: the part of the shear work in material denser than (φ0 + φc)/2 (csplow.fem.power), mean [min, max] "
          "over the second half's steps."
          + (" **Partial: the study is still running or was stopped.**" if meta.get("partial") else ""), "",
-         "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F (each half of the window) | ΔL/d (crossings; spacings) | dense share [min, max] | travel/d | steps "
+         "| φ0 | law | h/d | elements | w | w/h | w_slope | ⟨F⟩ | σ_F ± SE (each half of the window) | ΔL/d ± SE (crossings; spacings) | dense share [min, max] | travel/d | steps "
          "| ALG2 its | wall [s] | outcome |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -296,17 +334,20 @@ def markdown(rows, conv, meta):
         out = "ok" if r["complete"] else "failed: " + r["error"].split(";")[0][:110]
         dl = r.get("delta_L_d")
         gaps, halves = event_spacings(r), half_window_sigma(r)
+        se_s, se_l = window_errors(r)
         if dl is not None and r["complete"] and not oscillates(r):  # crossings of a wander, no period
             dls = f"steady ({r['n_crossings']} crossings)"
         elif dl is not None:
-            dls = f"{dl:.3f} ({r['n_crossings']}; {', '.join(f'{g:.2f}' for g in gaps)})"
+            dls = (f"{dl:.3f}" + (f" ± {se_l:.3f}" if se_l is not None else "")
+                   + f" ({r['n_crossings']}; {', '.join(f'{g:.2f}' for g in gaps)})")
         else:
             dls = f"— ({r.get('n_crossings', 0)} crossing{'s' if r.get('n_crossings', 0) != 1 else ''})"
         ds = r.get("dense_share")
         dss = f"{ds[0]:.3f} [{ds[1]:.3f}, {ds[2]:.3f}]" if ds else "—"
         L.append(f"| {r['phi0']:.4g} | {r['law']} | {r['h']:g} | {r.get('elements', '—')} | {_f(w, '.4f')} | "
                  f"{_f(None if w is None else w / r['h'], '.2f')} | {_f(r.get('band_width_slope'), '.4f')} | "
-                 f"{_f(r.get('F_mean'), '.4f')} | {_f(r.get('sigma_F'), '.4f')} ({', '.join(f'{v:.4f}' for v in halves) or '—'}) | {dls} | {dss} | {r['travel_d']:.2f} | "
+                 f"{_f(r.get('F_mean'), '.4f')} | {_f(r.get('sigma_F'), '.4f')}"
+                 + (f" ± {se_s:.4f}" if se_s is not None else "") + f" ({', '.join(f'{v:.4f}' for v in halves) or '—'}) | {dls} | {dss} | {r['travel_d']:.2f} | "
                  f"{r['steps']} | {r.get('iterations', '—')} | {r['wall_s']:.0f} | {out} |")
     L += ["", "Observed orders (Richardson, successive triples of complete levels, coarse → fine), log-log slope "
           "α (q ∝ h^α) and the Richardson-extrapolated limit (ΔL only over the levels whose force oscillates, "
@@ -324,6 +365,20 @@ def markdown(rows, conv, meta):
                      f"{', '.join(f'{v:+.4f}' for v in cv['changes'])} | "
                      f"{', '.join(_f(o, '.2f') for o in cv['orders']) or '—'} | {_f(cv.get('loglog_slope'), '.2f')} | "
                      f"{_f(cv.get('extrapolated'), '.4f')} |")
+    diffs = {key: level_differences(rows, key) for key in ("sigma_F", "delta_L_d")}
+    if any(diffs.values()):
+        L += ["", "Changes from each level to the next finer one, where both oscillate, over their combined standard "
+              "error z = Δq/√(SE₁² + SE₂²) (|z| ≲ 2: not distinguishable from the windows' sampling error; SE by "
+              "batch means over the load–release cycles, csplow.analysis.sigma_F_standard_error and "
+              "delta_L_standard_error; an SE from m cycles is itself uncertain by about 1/√(2(m − 1)), 70 % at m = 2 "
+              "and 35 % at m = 5):", "",
+              "| φ0 | law | quantity | successive levels h/d → h/d: change (z) | coarser levels → the finest |",
+              "|---|---|---|---|---|"]
+        for key, name in (("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d")):
+            for phi0, law, steps, to_finest in diffs[key]:
+                L.append(f"| {phi0:.4g} | {law} | {name} | " + " | ".join("; ".join(
+                    f"{a:g} → {b:g}: {d:+.4f} ({_f(z, '+.1f')})" for a, b, d, z in part) or "—"
+                    for part in (steps, to_finest)) + " |")
     return "\n".join(L) + "\n"
 
 
@@ -332,6 +387,12 @@ def _range_bar(a, x, values, color, lw=1.0, alpha=1.0):
     values = np.asarray(values, dtype=float)
     if values.size:
         a.plot([x, x], [values.min(), values.max()], color=color, lw=lw, alpha=alpha)
+
+
+def _se_bar(a, x, value, se, color):
+    """± one standard error about ``value`` at x, with caps; none where the error is undefined."""
+    if se is not None and value is not None:
+        a.errorbar([x], [value], yerr=[se], color=color, capsize=3, lw=1.2, ls="none")
 
 
 def figure(rows, meta, path):
@@ -357,9 +418,10 @@ def figure(rows, meta, path):
             ok = [r for r in rr if r["complete"] and r.get(key) is not None]
             a.plot([r["h"] for r in ok], [r[key] for r in ok], marker=mk[c[1]], color=col[c], label=lab,
                    ls=dash[c[1]])
-            if key == "sigma_F":  # the range of σ_F over the two halves of the window: its sampling error
+            if key == "sigma_F":  # its sampling error: ± SE (caps) and the two halves of the window (bar)
                 for r in ok:
                     _range_bar(a, r["h"], half_window_sigma(r), col[c], lw=0.8, alpha=0.6)
+                    _se_bar(a, r["h"], r[key], window_errors(r)[0], col[c])
             bad = [r for r in rr if not r["complete"] and r.get(key) is not None]
             if bad:
                 a.plot([r["h"] for r in bad], [r[key] for r in bad], marker="x", ms=9, mew=2, ls="none", color=col[c])
@@ -382,7 +444,7 @@ def figure(rows, meta, path):
     ax[0, 1].set_xscale("log")
     ax[0, 2].set_xlabel("element size h / d")
     ax[0, 2].set_ylabel(r"$\sigma_F / \rho g W d^2$ (second half, cubic drift removed)")
-    ax[0, 2].set_title("(c) σ_F (bars: each half of the window)", fontsize=10)
+    ax[0, 2].set_title("(c) σ_F (± SE; bars: each half of the window)", fontsize=10)
     ax[0, 2].set_xscale("log")
     for a in ax[0, 1:]:
         a.legend(fontsize=7)
@@ -400,10 +462,11 @@ def figure(rows, meta, path):
                    label=f"φ0 = {c[0]:.4g}, {c[1]}")
             for r in rr:
                 _range_bar(a, r["h"], event_spacings(r), col[c], lw=0.8, alpha=0.6)
+                _se_bar(a, r["h"], r["delta_L_d"], window_errors(r)[1], col[c])
         a.set_xscale("log")
         a.set_xlabel("element size h / d")
         a.set_ylabel("ΔL / d (second half)")
-        a.set_title("(e) oscillation length (bars: shortest to longest event spacing)", fontsize=10)
+        a.set_title("(e) oscillation length (± SE; bars: shortest to longest spacing)", fontsize=10)
         a.legend(fontsize=7)
     elif len(shown) == 1:
         shown = [(phi, shown[0][1]) for phi in sorted({r["phi0"] for r in rows}, reverse=True)][:2]
