@@ -278,26 +278,47 @@ def event_spacings(row):
 
 
 def window_errors(row):
-    """(SE of σ_F, SE of ΔL/d) over the second half of a run's record, by csplow.analysis's batch means
-    over its load–release cycles; ``None`` for one where the window holds fewer than three event
-    crossings, and both ``None`` for a record that does not oscillate."""
+    """(SE of σ_F, SE of ΔL/d, m) over the second half of a run's record: the standard errors by
+    csplow.analysis's batch means over its m load–release cycles (m − 1 degrees of freedom); the SEs are
+    ``None`` where the window holds fewer than two whole cycles, and all three for a record that does not
+    oscillate."""
     x, F = _second_half(row)
     if not oscillates(row):
-        return None, None
+        return None, None, None
     try:
         FD = analysis.drag_force(x, F)
-        return analysis.sigma_F_standard_error(x, FD), analysis.delta_L_standard_error(x, FD)
+        m = analysis.event_crossings(x, FD).size - 1
+        return analysis.sigma_F_standard_error(x, FD), analysis.delta_L_standard_error(x, FD), m
     except analysis.AnalysisError:
+        return None, None, None
+
+
+def welch(change, a, b):
+    """(t, p) of a change between two estimates with standard errors and cycle counts a = (SE₁, m₁),
+    b = (SE₂, m₂): Welch's t = change/√(SE₁² + SE₂²) with the Welch–Satterthwaite degrees of freedom from
+    m₁ − 1 and m₂ − 1, and the two-sided p-value; (None, None) where an error is undefined or both are 0.
+
+    >>> t, p = welch(0.3, (0.1, 5), (0.1, 5))           # ν = 8: t = 2.12, p = 0.067
+    >>> round(t, 2), round(p, 3)
+    (2.12, 0.067)
+    """
+    from scipy.stats import t as student
+
+    (s1, m1), (s2, m2) = a, b
+    if s1 is None or s2 is None or m1 is None or m2 is None or min(m1, m2) < 2 or s1 ** 2 + s2 ** 2 == 0:
         return None, None
+    se2 = s1 ** 2 + s2 ** 2
+    nu = se2 ** 2 / (s1 ** 4 / (m1 - 1) + s2 ** 4 / (m2 - 1))
+    t = change / math.sqrt(se2)
+    return t, float(2 * student.sf(abs(t), nu))
 
 
 def level_differences(rows, key):
     """For each (φ0, law) with two or more levels whose force oscillates: the change of ``key`` ("sigma_F"
-    or "delta_L_d") from each level to the next finer one, over the two standard errors combined
-    (√(SE₁² + SE₂²)); |z| ≲ 2 is a change the windows' few events cannot tell from sampling error. A
-    drift made of steps each within the noise shows in the second list: every coarser level against the
-    finest one.
-    Returns [(φ0, law, successive [(h_coarse, h_fine, change, z or None), ...], to_finest [...]), ...]."""
+    or "delta_L_d") from each level to the next finer one, with Welch's t and its p-value (:func:`welch`;
+    p ≳ 0.05 is a change the windows' few events cannot tell from sampling error). A drift made of steps
+    each within the noise shows in the second list: every coarser level against the finest one.
+    Returns [(φ0, law, successive [(h_coarse, h_fine, change, t, p), ...], to_finest [...]), ...]."""
     pick = 0 if key == "sigma_F" else 1
     out = []
     for phi0, law in sorted({(r["phi0"], r["law"]) for r in rows}, key=lambda c: (-c[0], c[1])):
@@ -305,10 +326,9 @@ def level_differences(rows, key):
                     key=lambda r: -r["h"])
 
         def step(a, b):
-            ea, eb = window_errors(a)[pick], window_errors(b)[pick]
+            ea, eb = window_errors(a), window_errors(b)
             change = b[key] - a[key]
-            z = change / math.hypot(ea, eb) if ea is not None and eb is not None and math.hypot(ea, eb) > 0 else None
-            return a["h"], b["h"], change, z
+            return (a["h"], b["h"], change) + welch(change, (ea[pick], ea[2]), (eb[pick], eb[2]))
 
         if len(rr) >= 2:
             out.append((phi0, law, [step(a, b) for a, b in zip(rr, rr[1:])], [step(a, rr[-1]) for a in rr[:-2]]))
@@ -334,7 +354,7 @@ def markdown(rows, conv, meta):
         out = "ok" if r["complete"] else "failed: " + r["error"].split(";")[0][:110]
         dl = r.get("delta_L_d")
         gaps, halves = event_spacings(r), half_window_sigma(r)
-        se_s, se_l = window_errors(r)
+        se_s, se_l, _ = window_errors(r)
         if dl is not None and r["complete"] and not oscillates(r):  # crossings of a wander, no period
             dls = f"steady ({r['n_crossings']} crossings)"
         elif dl is not None:
@@ -367,17 +387,17 @@ def markdown(rows, conv, meta):
                      f"{_f(cv.get('extrapolated'), '.4f')} |")
     diffs = {key: level_differences(rows, key) for key in ("sigma_F", "delta_L_d")}
     if any(diffs.values()):
-        L += ["", "Changes from each level to the next finer one, where both oscillate, over their combined standard "
-              "error z = Δq/√(SE₁² + SE₂²) (|z| ≲ 2: not distinguishable from the windows' sampling error; SE by "
-              "batch means over the load–release cycles, csplow.analysis.sigma_F_standard_error and "
-              "delta_L_standard_error; an SE from m cycles is itself uncertain by about 1/√(2(m − 1)), 70 % at m = 2 "
-              "and 35 % at m = 5):", "",
-              "| φ0 | law | quantity | successive levels h/d → h/d: change (z) | coarser levels → the finest |",
+        L += ["", "Changes from each level to the next finer one, where both oscillate, with Welch's t = Δq/√(SE₁² + SE₂²) "
+              "and its two-sided p-value (SE by batch means over the m load–release cycles of each window, "
+              "csplow.analysis.sigma_F_standard_error and delta_L_standard_error, m − 1 degrees of freedom each; "
+              "p ≳ 0.05: not distinguishable from the windows' sampling error; with two or three cycles a window "
+              "has one or two degrees of freedom, and only a large t is significant):", "",
+              "| φ0 | law | quantity | successive levels h/d → h/d: change (t; p) | coarser levels → the finest |",
               "|---|---|---|---|---|"]
         for key, name in (("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d")):
             for phi0, law, steps, to_finest in diffs[key]:
                 L.append(f"| {phi0:.4g} | {law} | {name} | " + " | ".join("; ".join(
-                    f"{a:g} → {b:g}: {d:+.4f} ({_f(z, '+.1f')})" for a, b, d, z in part) or "—"
+                    f"{a:g} → {b:g}: {d:+.4f} ({_f(t, '+.1f')}; {_f(p, '.2g')})" for a, b, d, t, p in part) or "—"
                     for part in (steps, to_finest)) + " |")
     return "\n".join(L) + "\n"
 
@@ -717,8 +737,9 @@ def wedge_cycle(meta, phi0):
 
 
 def transition_figure(rows, meta, path):
-    """σ_F and ΔL against φ0 − φc on each mesh level (bars: σ_F of each half of the window, the shortest
-    and longest event spacing), with the wedge's cycle for the same law: the transition under refinement."""
+    """σ_F and ΔL against φ0 − φc on each mesh level (± SE with caps; thin bars: σ_F of each half of the
+    window, the shortest and longest event spacing), with the wedge's cycle for the same law: the
+    transition under refinement."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -736,11 +757,13 @@ def transition_figure(rows, meta, path):
         x = np.array([r["phi0"] - phi_c for r in rr]) + off
         ax[0].plot(x, [r["sigma_F"] for r in rr], "o-", color=cc, label=f"h = {h:g} d, Δt = {rr[0]['dt']:g} d/v")
         for xi, r in zip(x, rr):
-            _range_bar(ax[0], xi, half_window_sigma(r), cc)
+            _range_bar(ax[0], xi, half_window_sigma(r), cc, lw=0.8, alpha=0.6)
+            _se_bar(ax[0], xi, r["sigma_F"], window_errors(r)[0], cc)
         osc = [(xi, r) for xi, r in zip(x, rr) if oscillates(r)]  # a steady run has crossings, not a period
         ax[1].plot([xi for xi, _ in osc], [r["delta_L_d"] for _, r in osc], "o-", color=cc, label=f"h = {h:g} d")
         for xi, r in osc:
-            _range_bar(ax[1], xi, event_spacings(r), cc)
+            _range_bar(ax[1], xi, event_spacings(r), cc, lw=0.8, alpha=0.6)
+            _se_bar(ax[1], xi, r["delta_L_d"], window_errors(r)[1], cc)
     wedge = [wedge_cycle(meta, p) for p in phis]
     ax[0].plot([p - phi_c for p in phis], [w["sigma_F"] for w in wedge], "k--", marker="s", mfc="none",
                label="wedge model, same μ(φ) (smooth plate)")
@@ -752,8 +775,8 @@ def transition_figure(rows, meta, path):
         a.set_xlabel("φ0 − φc")
         a.legend(fontsize=7)
     ax[0].set_ylabel(r"$\sigma_F / \rho g W d^2$ (second half)")
-    ax[0].set_title("(a) force fluctuation (bars: each half of the window)", fontsize=10)
-    ax[1].set_ylabel("ΔL / d (bars: shortest to longest event spacing)")
+    ax[0].set_title("(a) force fluctuation (± SE; bars: each half of the window)", fontsize=10)
+    ax[1].set_ylabel("ΔL / d (± SE; bars: shortest to longest event spacing)")
     ax[1].set_title("(b) oscillation length", fontsize=10)
     fig.suptitle(f"{meta['laws'][0]} law, {meta['scene']}, Δt = {meta.get('dt_per_h') or meta.get('dt_d')}"
                  + (" h" if meta.get("dt_per_h") else " d/v") + f", {meta['distance_d']:g} d of drag", fontsize=11)
