@@ -107,7 +107,9 @@ def test_fem_mesh_convergence_merges_only_studies_run_alike():
     mtime = stored.stat().st_mtime
     for args, says in ((["--replot", "--tag", "events-dt", "--merge", "events-dt-a0"],
                         "material.phi_eq_slope"),
-                       (["--tag", "events-dt", "--merge", "events-dt-h0.035"], "give it with --replot")):
+                       (["--tag", "events-dt", "--merge", "events-dt-h0.035"], "give them with --replot"),
+                       (["--tag", "events-dt", "--compare", "events-dt-h0.035"], "give them with --replot"),
+                       (["--replot", "--tag", "events-dt-h0.035", "--compare", "events-dt-a0-h0.05"], "share no run")):
         proc = subprocess.run([sys.executable, "validation/fem_mesh_convergence.py", *args], cwd=ROOT, env=env,
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2, proc.stderr

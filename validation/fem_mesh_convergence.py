@@ -7,9 +7,10 @@ xi = A d_g / sqrt(|mu - mu_qs|), A = material.nonlocal_A). See docs/localisation
     nice python validation/fem_mesh_convergence.py [--quick] [--scene paper-bulk] [--laws local filtered nonlocal]
            [--levels 0.14 0.1 0.07 0.05] [--phi0 0.62 0.58] [--filter-length 0.2] [--distance 2.0]
            [--time-step 0.1] [--top fixed] [--set KEY=VALUE --tag NAME] [--add] [--jobs 2] [--replot]
+           [--replot --tag NAME --merge TAG] [--replot --tag NAME --compare TAG ...]
 
 Writes docs/figures/fem_mesh_convergence[_<scene>].{json,md,png} (no suffix for paper-bulk; --quick:
-..._quick.*). --top overrides the scene's fem.top (the study uses the fixed top: the band-width question
+..._quick.*; --compare: ..._<tag>_compare.md, the runs the studies share side by side). --top overrides the scene's fem.top (the study uses the fixed top: the band-width question
 does not need the heap, and the moving top costs four times as much per step).
 
 Definitions (lengths in plate depths d, forces in rho g W d^2 = scene.force_scale, rho = phi0 rho_s):
@@ -335,6 +336,59 @@ def level_differences(rows, key):
     return out
 
 
+def run_commit(meta, row):
+    """The commit a stored run was made on, as far as its study records it: a merged study's (by level), an
+    earlier --add's (by φ0), else the study's own; "?" where none was recorded (a run from an archive)."""
+    for mg in meta.get("merged", []):
+        if row["h"] in mg.get("levels", ()):
+            return mg.get("commit") or "?"
+    early = meta.get("earlier_runs") or {}
+    if row["phi0"] in early.get("phi0", ()) and row["law"] in early.get("laws", ()):
+        return early.get("commit") or "?"
+    return meta.get("commit") or "?"
+
+
+def compare_markdown(studies):
+    """The runs (φ0, law, h) that every study in ``studies`` ([(tag, stored json), ...]) holds, one row per
+    study: what its settings change (--set, Δt, drag), ⟨F⟩, σ_F ± SE, ΔL ± SE, the cycles m, the ALG2
+    iterations and the CPU time, and the change of σ_F and ΔL from the first study with Welch's t and p
+    (:func:`welch`). ``None`` if they share no run."""
+    keyed = [{(r["phi0"], r["law"], r["h"]): r for r in st["runs"] if r["complete"]} for _, st in studies]
+    shared = sorted(set.intersection(*(set(k) for k in keyed)), key=lambda k: (-k[0], k[1], -k[2]))
+    if not shared:
+        return None
+    L = [f"Side by side (`fem_mesh_convergence.py --replot --tag {studies[0][0]} --compare "
+         f"{' '.join(t for t, _ in studies[1:])}`): the same runs in each study, over the second half of the drag; "
+         "F in ρgWd², ΔL in d; SE by batch means over the m load–release cycles of the window; t and p: Welch's "
+         "test of the change from the first row of each case (p ≳ 0.05: within the windows' sampling error).", "",
+         "| φ0 | law | h/d | study | commit | settings | ⟨F⟩ | σ_F ± SE | ΔL/d ± SE | m | change of σ_F (t; p) | change of ΔL (t; p) "
+         "| ALG2 its | CPU [s] |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for key in shared:
+        rows = [k[key] for k in keyed]
+        ref, eref = rows[0], window_errors(rows[0])
+        for (tag, st), r in zip(studies, rows):
+            m = st["meta"]
+            sets = ", ".join(f"{k} = {v}" for k, v in m.get("overrides", {}).items()) or "defaults"
+            dt = f"Δt = {m['dt_per_h']:g} h" if m.get("dt_per_h") else f"Δt = {m.get('dt_d')} d/v"
+            se_s, se_l, cyc = window_errors(r)
+            cells = []
+            for q, pick in (("sigma_F", 0), ("delta_L_d", 1)):
+                if r is ref or r.get(q) is None or ref.get(q) is None or not oscillates(r):
+                    cells.append("—")
+                    continue
+                change = r[q] - ref[q]
+                t, p = welch(change, ((se_s, se_l)[pick], cyc), (eref[pick], eref[2]))
+                cells.append(f"{change:+.4f} ({_f(t, '+.1f')}; {_f(p, '.2g')})")
+            sig = f"{r['sigma_F']:.4f}" + (f" ± {se_s:.4f}" if se_s is not None else "")
+            dl = ("—" if r.get("delta_L_d") is None or not oscillates(r) else
+                  f"{r['delta_L_d']:.3f}" + (f" ± {se_l:.3f}" if se_l is not None else ""))
+            L.append(f"| {key[0]:.4g} | {key[1]} | {key[2]:g} | {tag} | {run_commit(m, r)} | "
+                     f"{sets}; {dt}, {m['distance_d']:g} d | "
+                     f"{r['F_mean']:.4f} | {sig} | {dl} | {_f(cyc, 'd')} | {cells[0]} | {cells[1]} | "
+                     f"{r.get('iterations', '—')} | {_f(r.get('cpu_s'), '.0f')} |")
+    return "\n".join(L) + "\n"
+
+
 def markdown(rows, conv, meta):
     L = [f"FEM mesh convergence ({meta['mode']} mode, `{meta['command']}`), {meta['scene']} scene "
          f"({meta['top']} top" + (f", v = {meta['plate_speed']:.4g} m/s, Fr = v/√(gd) = {meta['froude']:.3g}"
@@ -551,9 +605,13 @@ def main(argv=None):
                     help="with --replot: take in the runs of the study --tag TAG, run with the same settings on "
                          "other levels (a finer level run later at some phi0), for one table, orders and figure "
                          "(repeatable; merging a tag again replaces its runs)")
+    ap.add_argument("--compare", nargs="+", default=[], metavar="TAG",
+                    help="with --replot: a side-by-side table of the runs (phi0, law, h) that the study --tag and "
+                         "the studies TAG ... share, each against the first with Welch's t "
+                         "(docs/figures/<stem>_compare.md; for variants made with --set)")
     a = ap.parse_args(argv)
-    if a.merge and not a.replot:
-        ap.error("--merge combines stored studies; give it with --replot")
+    if (a.merge or a.compare) and not a.replot:
+        ap.error("--merge and --compare combine stored studies; give them with --replot")
     if a.jobs < 1:
         ap.error(f"--jobs must be >= 1, got {a.jobs}")
     quick = a.quick
@@ -614,6 +672,14 @@ def main(argv=None):
                 old = merged_study(old, other, tag)
             except ValueError as exc:
                 ap.error(f"--merge {tag}: {exc}")
+        if a.compare:
+            studies = [(a.tag or "(no tag)", old)] + [(tag, stored_study(ap, study_stem(tag))) for tag in a.compare]
+            text = compare_markdown(studies)
+            if text is None:
+                ap.error(f"--compare: the studies {', '.join(t for t, _ in studies)} share no run (phi0, law, h)")
+            (FIG / f"{stem}_compare.md").write_text(text)
+            print(text)
+            return
         write(stem, old["meta"], old["runs"], old["meta"]["phi0"], with_figure=not old["meta"].get("partial"))
         return
     kept, run_phis, run_laws = [], list(phis), list(laws)
