@@ -39,6 +39,41 @@ I_CAP = 0.5  # largest inertial number used in phi_eq(I) (reached only in the p 
 # iterations and 0.72x the CPU (validation/bench_alg2_refinement.py); the check still sends the
 # factorisations that need it (residuals 3-190 at h = 0.07 d) to refinement or SuperLU.
 SOLVE_CHECK = 1e-5
+# Iterations without a 1 % (STALL_DROP) fall of the best residual after which the plow's ALG2 stops as stalled
+# (StallWatch); above the default fem.max_iterations (2000), so it acts only where more iterations are allowed.
+STALL_WINDOW, STALL_DROP = 2000, 0.01
+
+
+class StallWatch:
+    """Says when an iteration has stopped converging: no residual within the last ``window`` iterations
+    has fallen ``drop`` (relative) below the best one reached before them. ALG2's augmented Lagrangian
+    converges linearly, and on a softening band it can settle into a cycle whose residual floor lies
+    above a tight tolerance (h = 0.07 d at φ0 − φc = +0.027: 6.7-7.0e-4 over 20 000 iterations, the
+    same with every linear solve refined; docs/localisation.md "And how much is the solver's
+    tolerance"); a stall then costs the rest of ``max_iterations`` and the floor is its cause.
+
+    >>> w = StallWatch(window=100)
+    >>> [w.update(it, 1e-2 * 0.99 ** it) for it in range(10, 500, 10)][-1], w.floor   # still falling
+    (False, None)
+    >>> w = StallWatch(window=100)
+    >>> stalls = [w.update(it, 7e-4 * (1.0 + 0.02 * ((it // 10) % 3))) for it in range(10, 500, 10)]
+    >>> stalls.index(True) * 10 + 10, w.floor           # the best stays 7e-4 from it = 30 on
+    (130, 0.0007)
+    """
+
+    def __init__(self, window: int = STALL_WINDOW, drop: float = STALL_DROP):
+        self.window, self.drop = window, drop
+        self.best, self.it_best, self.floor = np.inf, 0, None
+
+    def update(self, it: int, res: float) -> bool:
+        """Record the residual at iteration ``it``; True once the iteration has stalled (``floor`` is then
+        the best residual it reached)."""
+        if res < (1.0 - self.drop) * self.best:
+            self.best, self.it_best = res, it
+        elif it - self.it_best >= self.window:
+            self.floor = float(self.best)
+            return True
+        return False
 
 
 def shear_stress(gd, p, phi, law, delta=0.0):
@@ -156,8 +191,10 @@ class ALG2:
 
     def __init__(self, problem, law, r0=1.0, r_floor_depth=0.05, p_floor=0.0, tol=1e-4, max_iter=3000,
                  phi_ref=None, relax=0.1, pmode="smooth", delta=0.0, anderson=0, rb_factor=1.0, fluidity=None,
-                 fluidity_every=10, creep_dilates=True, factorised=None):
+                 fluidity_every=10, creep_dilates=True, factorised=None, stall_window=None):
         self.pb, self.law = problem, law
+        # None: no stall test (the verification problems run to max_iter as before); the plow gives STALL_WINDOW
+        self.stall_window = None if stall_window is None else int(stall_window)
         D = problem.disc
         phi_ref = phi_ref if phi_ref is not None else law.phi_c
         scale = max(law.mu_s, 0.1) * phi_ref
@@ -274,6 +311,7 @@ class ALG2:
         hist, F_hist = [], []
         t_solve = t_point = 0.0
         converged = False
+        watch = StallWatch(self.stall_window or self.max_iter + 1, STALL_DROP)
         mu_w = pb.wall_friction
         for it in range(1, self.max_iter + 1):
             t0 = time.perf_counter()
@@ -340,6 +378,8 @@ class ALG2:
                 if res < self.tol and dF < self.tol:
                     converged = True
                     break
+                if watch.update(it, res):
+                    break
         if self.lag_pressure and converged:
             w_ = self.relax
             py = (1.0 - w_) * py + w_ * np.maximum(self._yield_pressure(p), self.p_floor)
@@ -352,6 +392,7 @@ class ALG2:
                  "g": g_q, "inertia_load": f_body - f_end}
         Fx, Fz = self.force(u, p, q, lam, f_end)
         info = {"converged": converged, "iterations": it, "history": hist, "F_x": Fx, "F_z": Fz,
+                "stalled_at": watch.floor,
                 "F_x_toe": self.force(u, p, q, lam, f_end, toe=True)[0],
                 "t_solve": t_solve, "t_pointwise": t_point,
                 "fluidity_newton": (fl.newton_iterations - newton0) if fl is not None else 0}

@@ -19,6 +19,7 @@ import numpy as np
 from csplow.errors import InputError, SimulationError
 from csplow.results import RunResult
 
+from . import alg2
 from .alg2 import ALG2
 from .fluidity import Fluidity, FluidityDG
 from .law import Law
@@ -170,7 +171,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                        g_min=max(f.regularisation, 1e-6) / mat.mu_s)
         return ALG2(prob, law, r0=f.augmentation, relax=f.pressure_relaxation, p_floor=f.pressure_floor,
                     tol=f.tolerance, max_iter=f.max_iterations, phi_ref=mat.phi0, delta=f.regularisation,
-                    fluidity=fl, creep_dilates=f.creep_dilates, factorised=factorised)
+                    fluidity=fl, creep_dilates=f.creep_dilates, factorised=factorised,
+                    stall_window=alg2.STALL_WINDOW)
 
     def make_filter(mesh):
         return HelmholtzFilter(mesh, f.filter_length) if f.filter_length > 0 else (lambda x: x)
@@ -242,6 +244,13 @@ def run(scene, out_dir=None, progress=False, on_step=None):
             n_fluidity += info["fluidity_newton"]
             if not info["converged"] or not np.all(np.isfinite(state["u"])):
                 hist = "; ".join(f"it {h[0]}: res {h[1]:.2e}, dF {h[2]:.2e}" for h in info["history"][-6:])
+                if info.get("stalled_at") is not None:
+                    raise SimulationError(
+                        f"fem: step {n} (plate at x = {n * dt * d:.4g} m): ALG2's residual stalls at "
+                        f"{info['stalled_at']:.2e} (no {100 * alg2.STALL_DROP:g} % fall over {solver.stall_window} iterations, stopped at "
+                        f"{info['iterations']}), above the tolerance {f.tolerance:g}; last residuals: {hist}. The "
+                        "iteration cycles on a softening band (dense material localising below the mesh size); "
+                        f"a fem.tolerance above {info['stalled_at']:.1e} is what it reaches here")
                 raise SimulationError(
                     f"fem: step {n} (plate at x = {n * dt * d:.4g} m) did not converge in {info['iterations']} "
                     f"ALG2 iterations (tolerance {f.tolerance:g}); last residuals: {hist}. Likely cause: "

@@ -93,3 +93,27 @@ def test_unconverged_step_raises():
                                                 "fem.max_steps": 1})
     with pytest.raises(SimulationError, match="did not converge"):
         run(sc)
+
+
+def test_a_stalled_step_is_reported_with_its_floor(monkeypatch):
+    """A tolerance below what ALG2 reaches stops the step once its residual has not fallen enough over the
+    stall window, long before fem.max_iterations, and the error names the floor, which lies above the
+    tolerance. The criterion is made strict here (a halving in 30 iterations, where the solver's is 1 % in
+    2000) so that the stall comes within seconds; with the real one this mesh reaches a floor of 7e-7 after
+    about 10 000 iterations (two minutes), and h = 0.1 d at phi0 - phi_c = +0.027 one of 1.0e-3 after 2120
+    (docs/localisation.md "And how much is the solver's tolerance")."""
+    import re
+
+    from csplow.fem import alg2
+
+    monkeypatch.setattr(alg2, "STALL_WINDOW", 30)
+    monkeypatch.setattr(alg2, "STALL_DROP", 0.5)
+    sc = load_scene("paper-bulk").with_values({"model": "fem", "fem.mesh_h": 0.125, "fem.tolerance": 1e-9,
+                                                "fem.max_iterations": 20000, "fem.max_steps": 1,
+                                                "fem.initial_outer": 1})
+    with pytest.raises(SimulationError, match="residual stalls at") as err:
+        run(sc)
+    msg = str(err.value)
+    floor = float(re.search(r"stalls at ([0-9.e+-]+)", msg).group(1))
+    stopped = int(re.search(r"stopped at (\d+)", msg).group(1))
+    assert floor > 1e-9 and stopped < 20000, msg
