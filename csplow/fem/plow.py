@@ -248,9 +248,10 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                     raise SimulationError(
                         f"fem: step {n} (plate at x = {n * dt * d:.4g} m): ALG2's residual stalls at "
                         f"{info['stalled_at']:.2e} (no {100 * alg2.STALL_DROP:g} % fall over {solver.stall_window} iterations, stopped at "
-                        f"{info['iterations']}), above the tolerance {f.tolerance:g}; last residuals: {hist}. The "
-                        "iteration cycles on a softening band (dense material localising below the mesh size); "
-                        f"a fem.tolerance above {info['stalled_at']:.1e} is what it reaches here")
+                        f"{info['iterations']}), above the tolerance {f.tolerance:g}; last residuals: {hist}. A residual "
+                        "floor: on a softening band the iteration cycles (dense material localising below the mesh "
+                        "size), and none gets below its linear solves' accuracy; a fem.tolerance above "
+                        f"{info['stalled_at']:.1e} is what it reaches here")
                 raise SimulationError(
                     f"fem: step {n} (plate at x = {n * dt * d:.4g} m) did not converge in {info['iterations']} "
                     f"ALG2 iterations (tolerance {f.tolerance:g}); last residuals: {hist}. Likely cause: "

@@ -99,9 +99,9 @@ def test_a_stalled_step_is_reported_with_its_floor(monkeypatch):
     """A tolerance below what ALG2 reaches stops the step once its residual has not fallen enough over the
     stall window, long before fem.max_iterations, and the error names the floor, which lies above the
     tolerance. The criterion is made strict here (a halving in 30 iterations, where the solver's is 1 % in
-    2000) so that the stall comes within seconds; with the real one this mesh reaches a floor of 7e-7 after
-    about 10 000 iterations (two minutes), and h = 0.1 d at phi0 - phi_c = +0.027 one of 1.0e-3 after 2120
-    (docs/localisation.md "And how much is the solver's tolerance")."""
+    2000) so that the stall comes within seconds; at 1 % in 30 iterations this mesh stalls at 7e-7 after
+    10 810 iterations (two minutes), and with the solver's criterion h = 0.1 d at phi0 - phi_c = +0.027 at
+    1.0e-3 after 2120 (docs/localisation.md "And how much is the solver's tolerance")."""
     import re
 
     from csplow.fem import alg2
