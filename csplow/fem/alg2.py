@@ -159,31 +159,70 @@ def dilatancy_rate(law, phi_q, gd, py, dt=0.0, fluidity=None, g_q=None, creep_di
 
 
 class Anderson:
-    """Anderson acceleration (type II, depth m) of a fixed-point map x -> G(x), with a restart
-    when the fixed-point residual grows (safeguard)."""
+    """Anderson acceleration (type II, depth ``m``) of a fixed-point map x -> G(x) (Walker & Ni 2011).
 
-    def __init__(self, m):
-        self.m, self.dG, self.dF, self.g_prev, self.f_prev, self.best = m, [], [], None, None, np.inf
+    Given the plain iterate g = G(x) and its residual f = g - x, the next iterate is
+        x+ = g - dG γ,   γ = argmin ||f - dF γ||,
+    with dG, dF the differences of the last m iterates and residuals. On a linear map it is GMRES in
+    disguise (with m unlimited it reaches the fixed point in at most dim + 1 steps); on ALG2, whose
+    augmented-Lagrangian iteration converges linearly and on a softening band can cycle at a residual floor
+    above the tolerance, it recombines the cycle's iterates into one that leaves it (docs/fem.md "Anderson
+    acceleration"). The least-squares problem is solved by its m x m normal equations, kept up to date one
+    column at a time (O(n m) per step, not the O(n m²) of a QR), with a relative ridge ``ridge`` that keeps
+    them solvable when the differences become parallel. Safeguard: where ||f|| grows beyond ``restart``
+    times the smallest seen, the history is dropped and the plain iterate taken.
+
+    >>> M = np.diag([0.99, 0.98, 0.95, 0.9, 0.5]); b = np.ones(5)     # x = M x + b, fixed point b/(1 - diag M)
+    >>> aa, x = Anderson(5), np.zeros(5)
+    >>> for k in range(8):
+    ...     x = aa.step(x, M @ x + b)
+    >>> bool(np.allclose(x, b / (1 - np.diag(M)), rtol=1e-8))          # plain iteration: 0.99^8 of the way off
+    True
+    """
+
+    def __init__(self, m, ridge=1e-12, restart=10.0):
+        self.m, self.ridge, self.restart = int(m), float(ridge), float(restart)
+        self.restarts = 0
+        self._reset()
+        self.best = np.inf
+
+    def _reset(self):
+        self.dG, self.dF = [], []
+        self.gram = np.zeros((0, 0))
+        self.g_prev = self.f_prev = None
 
     def step(self, x, g):
+        """The accelerated iterate from the current one ``x`` and its plain image ``g`` = G(x)."""
         f = g - x
-        nf = np.linalg.norm(f)
+        nf = float(np.linalg.norm(f))
+        if nf > self.restart * self.best:  # diverging: restart from the plain iterate
+            self._reset()
+            self.restarts += 1
+            self.best = nf
         if self.g_prev is not None:
-            self.dG.append(g - self.g_prev)
-            self.dF.append(f - self.f_prev)
-            if len(self.dG) > self.m:
+            df = f - self.f_prev
+            if len(self.dF) == self.m:
                 self.dG.pop(0)
                 self.dF.pop(0)
+                self.gram = self.gram[1:, 1:]
+            cross = np.array([float(c @ df) for c in self.dF])
+            k = len(self.dF)
+            gram = np.empty((k + 1, k + 1))
+            gram[:k, :k], gram[:k, k], gram[k, :k], gram[k, k] = self.gram, cross, cross, float(df @ df)
+            self.gram = gram
+            self.dG.append(g - self.g_prev)
+            self.dF.append(df)
         self.g_prev, self.f_prev = g, f
-        if nf > 10.0 * self.best:  # diverging: restart from the plain iterate
-            self.dG, self.dF, self.best = [], [], nf
-            return g
         self.best = min(self.best, nf)
         if not self.dF:
             return g
-        Fm = np.column_stack(self.dF)
-        gam, *_ = np.linalg.lstsq(Fm, f, rcond=1e-10)
-        return g - np.column_stack(self.dG) @ gam
+        rhs = np.array([float(c @ f) for c in self.dF])
+        A = self.gram + self.ridge * max(float(np.trace(self.gram)), 1e-300) * np.eye(len(self.dF))
+        gam = np.linalg.solve(A, rhs)
+        out = g.copy()
+        for c, gk in zip(self.dG, gam):
+            out -= gk * c
+        return out
 
 
 class ALG2:
@@ -359,15 +398,18 @@ class ALG2:
                 sb_n = np.maximum(nLb - mu_w * pn, 0.0) / self.rb
                 s_b = np.sign(Lb) * sb_n
                 lam_b = lam_b + self.rb * (ut - s_b)
+            # the residual and force are those of the plain ALG2 iterate from the current one (with Anderson, the
+            # iterate the recombination starts from), so that the criterion means the same with and without it
+            q_plain, lam_plain, plain_b = q, lam, (lam_b, s_b)
             if aa is not None:
                 q, lam, py, lam_b, s_b = unpack(aa.step(x_old, pack(q, lam, py, lam_b, s_b)))
                 gd = SQ2 * np.sqrt((q**2).sum(0))
             t_point += time.perf_counter() - t1
             t_solve += t1 - t0
             if it % 10 == 0 or it == self.max_iter:
-                res = np.sqrt(np.sum(D.w * ((s_u - q) ** 2).sum(0))) / max(
+                res = np.sqrt(np.sum(D.w * ((s_u - q_plain) ** 2).sum(0))) / max(
                     np.sqrt(np.sum(D.w * (s_u**2).sum(0))), 1e-30)
-                Fx, Fz = self.force(u, p, q, lam, f_eff(u))
+                Fx, Fz = self.force(u, p, q_plain, lam_plain, f_eff(u))
                 F_hist.append(Fx)
                 dF = 5.0 * abs(F_hist[-1] - F_hist[-2]) / max(abs(Fx), 1e-30) if len(F_hist) > 1 else np.inf
                 hist.append((it, res, dF, Fx))
@@ -380,6 +422,9 @@ class ALG2:
                     break
                 if watch.update(it, res):
                     break
+        if aa is not None:  # the state handed on is the plain iterate whose residual was measured
+            q, lam, (lam_b, s_b) = q_plain, lam_plain, plain_b
+            gd = SQ2 * np.sqrt((q**2).sum(0))
         if self.lag_pressure and converged:
             w_ = self.relax
             py = (1.0 - w_) * py + w_ * np.maximum(self._yield_pressure(p), self.p_floor)
@@ -395,7 +440,8 @@ class ALG2:
                 "stalled_at": watch.floor,
                 "F_x_toe": self.force(u, p, q, lam, f_end, toe=True)[0],
                 "t_solve": t_solve, "t_pointwise": t_point,
-                "fluidity_newton": (fl.newton_iterations - newton0) if fl is not None else 0}
+                "fluidity_newton": (fl.newton_iterations - newton0) if fl is not None else 0,
+                "anderson_restarts": aa.restarts if aa is not None else 0}
         return state, info
 
     def _yield_pressure(self, p):

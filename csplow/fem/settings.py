@@ -64,6 +64,9 @@ SETTINGS: dict[str, Field] = {
                             "max(p, floor) (0 = plain tension cut-off, p >= 0)", low=0.0, high=0.1),
     "tolerance": Field(float, 1e-3, "", "nonlinear tolerance: relative residual ||D'(u) - q|| / ||D'(u)|| "
                        "and relative drift of the plate force per 50 iterations (from the last 10)", low=1e-10, high=0.1),
+    "anderson": Field(int, 0, "", "depth m of the Anderson acceleration of ALG2's iteration (the last m iterates "
+                      "recombined; 0 = plain ALG2): it takes the local law's softening band below the residual floor at "
+                      "which plain ALG2 cycles (docs/fem.md 'Anderson acceleration')", low=0, high=50),
     "max_iterations": Field(int, 2000, "", "most nonlinear iterations per step", low=1, high=1000000),
     "cfl": Field(float, 0.5, "", "Courant number of the explicit upwind transport of phi "
                  "(sub-steps are taken when a step would exceed it)", low=0.0, low_open=True, high=1.0),
