@@ -251,7 +251,9 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                         f"{info['iterations']}), above the tolerance {f.tolerance:g}; last residuals: {hist}. A residual "
                         "floor: on a softening band the iteration cycles (dense material localising below the mesh "
                         "size), and none gets below its linear solves' accuracy; a fem.tolerance above "
-                        f"{info['stalled_at']:.1e} is what it reaches here")
+                        f"{info['stalled_at']:.1e} is what it reaches here"
+                        + ("" if f.anderson else ", or fem.anderson = 5 (Anderson acceleration) can take a cycling "
+                           "band below it (docs/fem.md)"))
                 raise SimulationError(
                     f"fem: step {n} (plate at x = {n * dt * d:.4g} m) did not converge in {info['iterations']} "
                     f"ALG2 iterations (tolerance {f.tolerance:g}); last residuals: {hist}. Likely cause: "

@@ -1,0 +1,130 @@
+r"""Anderson acceleration of ALG2 (``fem.anderson``): what it costs and what it reaches, beside plain ALG2.
+
+Question. ALG2's augmented-Lagrangian iteration converges linearly, and on the local law's softening band it
+can settle into a cycle whose residual floor lies above a tight tolerance (h = 0.1 d at φ0 − φc = +0.027: about
+10⁻³, so 5·10⁻⁴ is out of reach; docs/fem.md). Anderson acceleration of depth m recombines the last m
+iterates (csplow.fem.alg2.Anderson). Where does it pay, where does it not, and does it reach the same answer?
+
+Method. Each case is solved plain (m = 0) and accelerated (m = 5) in one process, one core, and reported as
+the ratios accelerated/plain of ALG2 iterations and CPU:
+  (a) the retaining wall (h = 0.1 d) with the yield pressure held at Rankine's mean stress 2 ρ g |z| — one
+      convex solve with one stress field, whose force both must reach (F_Rankine = ½ K_p ρ g d²);
+  (b) the paper-bulk plow, local law, φ0 = 0.63 (+0.027), h = 0.1 d, Δt = h/4, tolerance 5·10⁻⁴: the
+      initial state's pressure updates and the first step — where plain ALG2 stalls (stall watch);
+  (c) the same plow at h = 0.07 d, default tolerance 10⁻³, the initial state and 20 steps: the cost at the
+      default.
+
+Run alone:  python validation/bench_anderson.py [--depth 5] [--quick]
+Writes:     docs/figures/bench_anderson.{json,md} (``--quick``: bench_anderson_quick.*, case (a) at 10⁻⁵ only)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from csplow import load_scene
+from csplow.errors import SimulationError
+from csplow.fem import run
+from csplow.fem.alg2 import ALG2
+from csplow.fem.law import Law
+from csplow.fem.problem import PlowProblem
+
+ROOT = Path(__file__).resolve().parents[1]
+FIG = ROOT / "docs" / "figures"
+
+
+def held_wall(m, tol):
+    """Case (a): one ALG2 solve of the retaining wall with the yield pressure held at Rankine's 2 ρ g |z|."""
+    sc = load_scene("retaining-wall")
+    pb = PlowProblem(h=0.1, grading=4.0, length=3.0, depth=sc.bed.depth / sc.plate.depth, tip_ratio=8.0)
+    law, phi0 = Law.from_scene(sc), sc.material.phi0
+    c0 = time.process_time()
+    s = ALG2(pb, law, r0=1.0, tol=tol, max_iter=50000, phi_ref=phi0, delta=0.0, anderson=m)
+    s.lag_pressure = True
+    st = s.initial_state()
+    st["py"] = 2.0 * phi0 * np.maximum(-pb.zq, 0.0)
+    _, info = s.solve(np.full(pb.disc.nel, phi0), st)
+    exact = 0.5 * phi0 * (1 + law.mu_s) / (1 - law.mu_s)
+    return {"converged": bool(info["converged"]), "iterations": int(info["iterations"]),
+            "cpu_s": time.process_time() - c0, "F_over_F_Rankine": info["F_x"] / exact,
+            "restarts": int(info["anderson_restarts"])}
+
+
+def plow(m, h, tol, steps):
+    """Cases (b), (c): the plow's initial state and ``steps`` steps; a stall is reported with its floor."""
+    sc = load_scene("paper-bulk").with_values({
+        "model": "fem", "material.phi0": 0.63, "fem.mesh_h": h, "fem.time_step": h / 4, "fem.tolerance": tol,
+        "fem.max_iterations": 20000, "fem.max_steps": steps, "drag.distance": 0.5, "fem.anderson": m})
+    solves = []
+    orig = ALG2.solve
+
+    def counted(self, *a, **k):
+        out = orig(self, *a, **k)
+        solves.append(out[1]["iterations"])
+        return out
+
+    ALG2.solve = counted
+    c0 = time.process_time()
+    try:
+        r = run(sc, progress=False)
+        row = {"converged": True, "F_last": float(r.F_x[-1] / sc.force_scale)}
+    except SimulationError as exc:
+        row = {"converged": False, "error": str(exc).split(".")[0][:200]}
+    finally:
+        ALG2.solve = orig
+    return {**row, "iterations": int(sum(solves)), "solves": len(solves), "cpu_s": time.process_time() - c0}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--depth", type=int, default=5, help="Anderson depth m of the accelerated runs (default 5)")
+    ap.add_argument("--quick", action="store_true", help="case (a) at 1e-5 only (seconds)")
+    a = ap.parse_args(argv)
+    if not 1 <= a.depth <= 50:
+        ap.error(f"--depth is the Anderson depth, an integer in [1, 50], got {a.depth}")
+    cases = [("(a) held Rankine wall, h = 0.1 d", "tolerance 1e-5", lambda m: held_wall(m, 1e-5))]
+    if not a.quick:
+        cases += [("(a) held Rankine wall, h = 0.1 d", "tolerance 1e-7", lambda m: held_wall(m, 1e-7)),
+                  ("(b) plow +0.027, h = 0.1 d, initial state + 1 step", "tolerance 5e-4", lambda m: plow(m, 0.1, 5e-4, 1)),
+                  ("(c) plow +0.027, h = 0.07 d, initial state + 20 steps", "tolerance 1e-3",
+                   lambda m: plow(m, 0.07, 1e-3, 20))]
+    rows = []
+    for name, setting, fn in cases:
+        plain, acc = fn(0), fn(a.depth)
+        rows.append({"case": name, "setting": setting, "plain": plain, "anderson": acc})
+        print(json.dumps(rows[-1]), flush=True)
+    stem = "bench_anderson" + ("_quick" if a.quick else "")
+    cmd = "python validation/bench_anderson.py" + (f" --depth {a.depth}" if a.depth != 5 else "") + \
+        (" --quick" if a.quick else "")
+    meta = {"command": cmd, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "depth": a.depth}
+    FIG.mkdir(parents=True, exist_ok=True)
+    (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    lines = [f"Anderson acceleration of ALG2, depth {a.depth}, against plain ALG2 (`{cmd}`, {meta['date']}; one core, "
+             "both in one process)", "",
+             "| case | setting | plain: converged, iterations, CPU s | Anderson: converged, iterations, CPU s "
+             "| ratio iterations | ratio CPU | answer (plain / Anderson) |", "|---|---|---|---|---|---|---|"]
+
+    def cell(r):
+        return f"{'yes' if r['converged'] else 'no: ' + r.get('error', 'not converged')}, {r['iterations']}, {r['cpu_s']:.0f}"
+
+    for row in rows:
+        p, q = row["plain"], row["anderson"]
+        if "F_over_F_Rankine" in p:
+            ans = f"F/F_Rankine {p['F_over_F_Rankine']:.6f} / {q['F_over_F_Rankine']:.6f}"
+        else:
+            ans = " / ".join(f"{r['F_last']:.4f} ρgWd²" if r["converged"] else "—" for r in (p, q))
+        lines.append(f"| {row['case']} | {row['setting']} | {cell(p)} | {cell(q)} | {q['iterations'] / p['iterations']:.2f} "
+                     f"| {q['cpu_s'] / p['cpu_s']:.2f} | {ans} |")
+    (FIG / f"{stem}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
