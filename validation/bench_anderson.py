@@ -12,7 +12,9 @@ the ratios accelerated/plain of ALG2 iterations and CPU:
   (b) the paper-bulk plow, local law, φ0 = 0.63 (+0.027), h = 0.1 d, Δt = h/4, tolerance 5·10⁻⁴: the
       initial state's pressure updates and the first step — where plain ALG2 stalls (stall watch);
   (c) the same plow at h = 0.07 d, default tolerance 10⁻³, the initial state and 20 steps: the cost at the
-      default.
+      default;
+  (d) the retaining wall with the yield pressure relaxed towards the computed one inside the iteration (the
+      quasi-static checks' mode, not the plow's): the map changes as it is iterated.
 
 Run alone:  python validation/bench_anderson.py [--depth 5] [--quick]
 Writes:     docs/figures/bench_anderson.{json,md} (``--quick``: bench_anderson_quick.*, case (a) at 10⁻⁵ only)
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 from pathlib import Path
@@ -39,21 +42,26 @@ ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
 
 
-def held_wall(m, tol):
-    """Case (a): one ALG2 solve of the retaining wall with the yield pressure held at Rankine's 2 ρ g |z|."""
+def wall(m, tol, held=True):
+    """Cases (a), (d): one ALG2 solve of the retaining wall, the yield pressure held at Rankine's 2 ρ g |z| or
+    (``held=False``) relaxed towards the computed pressure inside the iteration (the quasi-static checks' mode)."""
     sc = load_scene("retaining-wall")
     pb = PlowProblem(h=0.1, grading=4.0, length=3.0, depth=sc.bed.depth / sc.plate.depth, tip_ratio=8.0)
     law, phi0 = Law.from_scene(sc), sc.material.phi0
     c0 = time.process_time()
-    s = ALG2(pb, law, r0=1.0, tol=tol, max_iter=50000, phi_ref=phi0, delta=0.0, anderson=m)
-    s.lag_pressure = True
+    s = ALG2(pb, law, r0=1.0, tol=tol, max_iter=20000, phi_ref=phi0, delta=0.0 if held else 1e-4, anderson=m)
     st = s.initial_state()
-    st["py"] = 2.0 * phi0 * np.maximum(-pb.zq, 0.0)
+    if held:
+        s.lag_pressure = True
+        st["py"] = 2.0 * phi0 * np.maximum(-pb.zq, 0.0)
     _, info = s.solve(np.full(pb.disc.nel, phi0), st)
     exact = 0.5 * phi0 * (1 + law.mu_s) / (1 - law.mu_s)
-    return {"converged": bool(info["converged"]), "iterations": int(info["iterations"]),
-            "cpu_s": time.process_time() - c0, "F_over_F_Rankine": info["F_x"] / exact,
-            "restarts": int(info["anderson_restarts"])}
+    row = {"converged": bool(info["converged"]), "iterations": int(info["iterations"]),
+           "cpu_s": time.process_time() - c0, "F_over_F_Rankine": info["F_x"] / exact,
+           "restarts": int(info["anderson_restarts"])}
+    if not info["converged"]:
+        row["error"] = f"residual {info['history'][-1][1]:.2e} at the last iteration"
+    return row
 
 
 def plow(m, h, tol, steps):
@@ -75,7 +83,8 @@ def plow(m, h, tol, steps):
         r = run(sc, progress=False)
         row = {"converged": True, "F_last": float(r.F_x[-1] / sc.force_scale)}
     except SimulationError as exc:
-        row = {"converged": False, "error": str(exc).split(".")[0][:200]}
+        stall = re.search(r"stalls at ([0-9.e+-]+)", str(exc))
+        row = {"converged": False, "error": f"stalled at {stall.group(1)}" if stall else str(exc)[:200]}
     finally:
         ALG2.solve = orig
     return {**row, "iterations": int(sum(solves)), "solves": len(solves), "cpu_s": time.process_time() - c0}
@@ -85,15 +94,27 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--depth", type=int, default=5, help="Anderson depth m of the accelerated runs (default 5)")
     ap.add_argument("--quick", action="store_true", help="case (a) at 1e-5 only (seconds)")
+    ap.add_argument("--replot", action="store_true", help="rewrite the table from the stored json")
     a = ap.parse_args(argv)
+    if a.replot:
+        stem = "bench_anderson" + ("_quick" if a.quick else "")
+        try:
+            doc = json.loads((FIG / f"{stem}.json").read_text())
+        except (OSError, ValueError) as exc:
+            print(f"error: no readable stored benchmark docs/figures/{stem}.json ({exc}); run it first", file=sys.stderr)
+            return 2
+        print(write(doc, stem))
+        return 0
     if not 1 <= a.depth <= 50:
         ap.error(f"--depth is the Anderson depth, an integer in [1, 50], got {a.depth}")
-    cases = [("(a) held Rankine wall, h = 0.1 d", "tolerance 1e-5", lambda m: held_wall(m, 1e-5))]
+    cases = [("(a) held Rankine wall, h = 0.1 d", "tolerance 1e-5", lambda m: wall(m, 1e-5))]
     if not a.quick:
-        cases += [("(a) held Rankine wall, h = 0.1 d", "tolerance 1e-7", lambda m: held_wall(m, 1e-7)),
+        cases += [("(a) held Rankine wall, h = 0.1 d", "tolerance 1e-7", lambda m: wall(m, 1e-7)),
                   ("(b) plow +0.027, h = 0.1 d, initial state + 1 step", "tolerance 5e-4", lambda m: plow(m, 0.1, 5e-4, 1)),
                   ("(c) plow +0.027, h = 0.07 d, initial state + 20 steps", "tolerance 1e-3",
-                   lambda m: plow(m, 0.07, 1e-3, 20))]
+                   lambda m: plow(m, 0.07, 1e-3, 20)),
+                  ("(d) retaining wall, h = 0.1 d, pressure relaxed inside the iteration (δ = 1e-4)", "tolerance 1e-6",
+                   lambda m: wall(m, 1e-6, held=False))]
     rows = []
     for name, setting, fn in cases:
         plain, acc = fn(0), fn(a.depth)
@@ -105,13 +126,20 @@ def main(argv=None):
     meta = {"command": cmd, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "depth": a.depth}
     FIG.mkdir(parents=True, exist_ok=True)
     (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
-    lines = [f"Anderson acceleration of ALG2, depth {a.depth}, against plain ALG2 (`{cmd}`, {meta['date']}; one core, "
-             "both in one process)", "",
+    print(write({"meta": meta, "rows": rows}, stem))
+    return 0
+
+
+def write(doc, stem):
+    """The markdown table of a stored benchmark (also ``--replot``)."""
+    meta, rows = doc["meta"], doc["rows"]
+    lines = [f"Anderson acceleration of ALG2, depth {meta['depth']}, against plain ALG2 (`{meta['command']}`, "
+             f"{meta['date']}; one core, both in one process)", "",
              "| case | setting | plain: converged, iterations, CPU s | Anderson: converged, iterations, CPU s "
              "| ratio iterations | ratio CPU | answer (plain / Anderson) |", "|---|---|---|---|---|---|---|"]
 
     def cell(r):
-        return f"{'yes' if r['converged'] else 'no: ' + r.get('error', 'not converged')}, {r['iterations']}, {r['cpu_s']:.0f}"
+        return f"{'yes' if r['converged'] else 'no, ' + r.get('error', 'not converged')}, {r['iterations']}, {r['cpu_s']:.0f}"
 
     for row in rows:
         p, q = row["plain"], row["anderson"]
@@ -122,8 +150,7 @@ def main(argv=None):
         lines.append(f"| {row['case']} | {row['setting']} | {cell(p)} | {cell(q)} | {q['iterations'] / p['iterations']:.2f} "
                      f"| {q['cpu_s'] / p['cpu_s']:.2f} | {ans} |")
     (FIG / f"{stem}.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-    return 0
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
