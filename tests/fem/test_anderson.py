@@ -77,3 +77,16 @@ def test_accelerated_alg2_reaches_rankine_force_in_fewer_iterations(wall):
     assert abs(out[5]["F_x"] - out[0]["F_x"]) < 1e-4 * abs(out[0]["F_x"])
     assert abs(out[0]["F_x"] / exact - 1.0) < 3e-3
     assert out[5]["iterations"] < 0.7 * out[0]["iterations"], (out[5]["iterations"], out[0]["iterations"])
+
+
+def test_the_plow_converges_below_plain_alg2s_floor():
+    """The local law's band at φ0 − φc = +0.027, h = 0.1 d, tolerance 5e-4: plain ALG2's residual cycles at 1.01e-3 in
+    the initial state's 25th pressure update and the run stops as stalled (validation/bench_anderson.py, 147 s);
+    with depth 5 the initial state and the first step converge (measured: 32 solves, 2 860 iterations, 61 s)."""
+    from csplow.fem import run
+
+    sc = load_scene("paper-bulk").with_values({
+        "model": "fem", "material.phi0": 0.63, "fem.mesh_h": 0.1, "fem.time_step": 0.025, "fem.tolerance": 5e-4,
+        "fem.max_iterations": 20000, "fem.max_steps": 1, "drag.distance": 0.5, "fem.anderson": 5})
+    r = run(sc, progress=False)  # a stall raises SimulationError
+    assert r.cost["steps"] == 2 and np.all(np.isfinite(r.F_x))
