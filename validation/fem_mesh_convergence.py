@@ -573,6 +573,14 @@ def figure(rows, meta, path):
     a.set_title(f"(f) φ0 = {dense:.4g}: force history (" + ", ".join(f"{dash[l_]} {l_}" for l_ in meta["laws"]) + ")")
     a.legend(fontsize=6, ncol=2)
     fig.suptitle(f"FEM plow mesh convergence, {meta['scene']} scene, {meta['top']} top ({meta['mode']} mode)", fontsize=11)
+    from matplotlib.ticker import FixedLocator, NullFormatter, NullLocator, StrMethodFormatter
+
+    for a in ax.ravel():  # the log-h panels: one tick per level (the minor ticks' labels overlap on a narrow range)
+        if a.get_xscale() == "log":
+            a.xaxis.set_major_locator(FixedLocator(hs))
+            a.xaxis.set_major_formatter(StrMethodFormatter("{x:g}"))
+            a.xaxis.set_minor_locator(NullLocator())
+            a.xaxis.set_minor_formatter(NullFormatter())
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
