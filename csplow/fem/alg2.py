@@ -164,7 +164,7 @@ class Anderson:
     Given the plain iterate g = G(x) and its residual f = g - x, the next iterate is
         x+ = g - dG γ,   γ = argmin ||f - dF γ||,
     with dG, dF the differences of the last m iterates and residuals. On a linear map it is GMRES in
-    disguise (with m unlimited it reaches the fixed point in at most dim + 1 steps); on ALG2, whose
+    disguise (with m >= dim it reaches the fixed point after at most dim + 2 calls, the first one plain); on ALG2, whose
     augmented-Lagrangian iteration converges linearly and on a softening band can cycle at a residual floor
     above the tolerance, it recombines the cycle's iterates into one that leaves it (docs/fem.md "Anderson
     acceleration"). The least-squares problem is solved by its m x m normal equations, kept up to date one
