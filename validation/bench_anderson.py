@@ -29,33 +29,21 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 from csplow import load_scene
 from csplow.errors import SimulationError
 from csplow.fem import run
 from csplow.fem.alg2 import ALG2
-from csplow.fem.law import Law
-from csplow.fem.problem import PlowProblem
+from csplow.fem.verification import solve_rankine_wall
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
 
 
 def wall(m, tol, held=True):
-    """Cases (a), (d): one ALG2 solve of the retaining wall, the yield pressure held at Rankine's 2 ρ g |z| or
-    (``held=False``) relaxed towards the computed pressure inside the iteration (the quasi-static checks' mode)."""
-    sc = load_scene("retaining-wall")
-    pb = PlowProblem(h=0.1, grading=4.0, length=3.0, depth=sc.bed.depth / sc.plate.depth, tip_ratio=8.0)
-    law, phi0 = Law.from_scene(sc), sc.material.phi0
+    """Cases (a), (d): one ALG2 solve of the retaining wall (csplow.fem.verification.solve_rankine_wall)."""
     c0 = time.process_time()
-    s = ALG2(pb, law, r0=1.0, tol=tol, max_iter=20000, phi_ref=phi0, delta=0.0 if held else 1e-4, anderson=m)
-    st = s.initial_state()
-    if held:
-        s.lag_pressure = True
-        st["py"] = 2.0 * phi0 * np.maximum(-pb.zq, 0.0)
-    _, info = s.solve(np.full(pb.disc.nel, phi0), st)
-    exact = 0.5 * phi0 * (1 + law.mu_s) / (1 - law.mu_s)
+    info, exact = solve_rankine_wall(tol, anderson=m, held=held)
     row = {"converged": bool(info["converged"]), "iterations": int(info["iterations"]),
            "cpu_s": time.process_time() - c0, "F_over_F_Rankine": info["F_x"] / exact,
            "restarts": int(info["anderson_restarts"])}

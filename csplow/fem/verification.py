@@ -259,3 +259,28 @@ def solve_bagnold(nz, angle_deg=24.0, mu_s=0.38, mu_2=0.64, I0=0.279, c_I=1 / 30
     return {"nz": nz, "e_surface": abs(us - us_e) / us_e, "e_flux": abs(flux - flux_e) / flux_e,
             "e_profile_max": float(np.max(np.abs(uq - ue)) / us_e), "iterations": info["iterations"],
             "converged": info["converged"]}
+
+
+def solve_rankine_wall(tol, anderson=0, held=True, h=0.1, max_iter=20000):
+    """One ALG2 solve of the retaining-wall scene at mesh size ``h`` (in d), with the yield pressure held at
+    Rankine's mean stress p = 2 ρ g |z| (``held``: the plow's held-pressure step, a convex problem with one
+    stress field) or relaxed towards the computed pressure inside the iteration (δ = 1e-4, the quasi-static
+    checks' mode). Returns (info, F_Rankine) with F_Rankine = ½ K_p ρ g d² in the plow's units; used by
+    tests/fem/test_anderson.py and validation/bench_anderson.py."""
+    from csplow import load_scene
+
+    from .alg2 import ALG2
+    from .law import Law
+    from .problem import PlowProblem
+
+    sc = load_scene("retaining-wall")
+    pb = PlowProblem(h=h, grading=4.0, length=3.0, depth=sc.bed.depth / sc.plate.depth, tip_ratio=8.0)
+    law, phi0 = Law.from_scene(sc), sc.material.phi0
+    s = ALG2(pb, law, r0=1.0, tol=tol, max_iter=max_iter, phi_ref=phi0, delta=0.0 if held else 1e-4,
+             anderson=anderson)
+    st = s.initial_state()
+    if held:
+        s.lag_pressure = True
+        st["py"] = 2.0 * phi0 * np.maximum(-pb.zq, 0.0)
+    _, info = s.solve(np.full(pb.disc.nel, phi0), st)
+    return info, 0.5 * phi0 * (1 + law.mu_s) / (1 - law.mu_s)

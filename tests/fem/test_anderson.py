@@ -7,12 +7,10 @@ reach the same force as the plain one, within the tolerance both are run to.
 """
 
 import numpy as np
-import pytest
 
 from csplow import load_scene
-from csplow.fem.alg2 import ALG2, Anderson
-from csplow.fem.law import Law
-from csplow.fem.problem import PlowProblem
+from csplow.fem.alg2 import Anderson
+from csplow.fem.verification import solve_rankine_wall
 
 
 def linear_map(n, rho, seed=0):
@@ -50,28 +48,15 @@ def test_restart_takes_the_plain_iterate():
     assert aa.restarts == 1 and np.array_equal(out, g)
 
 
-@pytest.fixture(scope="module")
-def wall():
-    sc = load_scene("retaining-wall")
-    pb = PlowProblem(h=0.1, grading=4.0, length=3.0, depth=sc.bed.depth / sc.plate.depth, tip_ratio=8.0)
-    return pb, Law.from_scene(sc), sc.material.phi0
-
-
-def test_accelerated_alg2_reaches_rankine_force_in_fewer_iterations(wall):
+def test_accelerated_alg2_reaches_rankine_force_in_fewer_iterations():
     """Retaining wall at h = 0.1 d with the yield pressure held at Rankine's mean stress p = 2 ρ g |z| (the plow's
     held-pressure step: a convex problem, one stress field): plain and accelerated (depth 5) ALG2, tolerance 1e-5,
     reach the same force within 1e-4 (relative; measured 8.5e-6), Rankine's within 0.3 % (measured 0.9982 F_R:
     the mesh's error), and depth 5 in under 0.7 of the plain iterations (measured 680 against 1 210; at 1e-7
     7 750 against 14 390 with the forces 6e-10 apart)."""
-    pb, law, phi0 = wall
-    exact = 0.5 * phi0 * (1 + law.mu_s) / (1 - law.mu_s)  # units rho_s g d^2
     out = {}
     for m in (0, 5):
-        s = ALG2(pb, law, r0=1.0, tol=1e-5, max_iter=5000, phi_ref=phi0, delta=0.0, anderson=m)
-        s.lag_pressure = True
-        st = s.initial_state()
-        st["py"] = 2.0 * phi0 * np.maximum(-pb.zq, 0.0)
-        _, info = s.solve(np.full(pb.disc.nel, phi0), st)
+        info, exact = solve_rankine_wall(1e-5, anderson=m, max_iter=5000)
         assert info["converged"], (m, info["history"][-3:])
         out[m] = info
     assert abs(out[5]["F_x"] - out[0]["F_x"]) < 1e-4 * abs(out[0]["F_x"])
