@@ -78,6 +78,23 @@ def test_fem_mesh_convergence_refuses_two_tops():
     assert not list(FIG.glob("fem_mesh_convergence_refused*"))
 
 
+def test_fem_mesh_convergence_add_refuses_a_study_run_with_other_values():
+    """--add keeps a stored study's runs beside the new ones only where they were run alike: a study made with
+    --set fem.tolerance=5e-4 (events-dt-tol5e-4-aa5-0.62) is not extended by runs at the default tolerance.
+    Exit 2 before any run, the differing settings named, the stored study untouched."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    stored = FIG / "fem_mesh_convergence_events-dt-tol5e-4-aa5-0.62.json"
+    mtime = stored.stat().st_mtime
+    proc = subprocess.run([sys.executable, "validation/fem_mesh_convergence.py", "--laws", "local", "--levels", "0.07",
+                           "--distance", "8", "--dt-per-h", "0.25", "--phi0", "0.6", "--tag",
+                           "events-dt-tol5e-4-aa5-0.62", "--add"], cwd=ROOT, env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
+    assert len(errors) == 1 and "other settings" in errors[0] and "fem.tolerance" in errors[0], proc.stderr
+    assert stored.stat().st_mtime == mtime
+
+
 def test_variant_study_reuse_refusal_is_bad_input():
     """A --reuse that cannot be taken (fem_seeded_band's runs are its own: no fem_mesh_convergence json holds
     them) is bad input: exit 2, one error line naming the run and what to do instead, nothing written."""

@@ -336,12 +336,26 @@ def level_differences(rows, key):
     return out
 
 
+def run_key(row):
+    """What names a run of a study: (φ0, law, h)."""
+    return row["phi0"], row["law"], row["h"]
+
+
+def brought(entry, row):
+    """The stored run ``row`` came into a study with the merge ``entry`` (of its meta's "merged" list): by
+    run, or by level in a merge recorded before runs were listed."""
+    if "runs" in entry:
+        return any(run_key(r) == run_key(row) for r in entry["runs"])
+    return row["h"] in entry.get("levels", ())
+
+
 def run_commit(meta, row):
-    """The commit a stored run was made on, as far as its study records it: a merged study's (by level), an
-    earlier --add's (by φ0), else the study's own; "?" where none was recorded (a run from an archive)."""
+    """The commit a stored run was made on, as far as its study records it: a merged study's, an earlier
+    --add's (by φ0), else the study's own; "?" where none was recorded (a run from an archive)."""
     for mg in meta.get("merged", []):
-        if row["h"] in mg.get("levels", ()):
-            return mg.get("commit") or "?"
+        if brought(mg, row):
+            by_run = [r for r in mg.get("runs", ()) if run_key(r) == run_key(row)]
+            return (by_run[0] if by_run else mg).get("commit") or "?"
     early = meta.get("earlier_runs") or {}
     if row["phi0"] in early.get("phi0", ()) and row["law"] in early.get("laws", ()):
         return early.get("commit") or "?"
@@ -601,7 +615,7 @@ def main(argv=None):
                     help="scene value for every run, e.g. plate.speed=0.0015 (repeatable; use with --tag)")
     ap.add_argument("--tag", default="", help="suffix of the output names (for a variant made with --set)")
     ap.add_argument("--add", action="store_true",
-                    help="keep the existing output's runs of other laws or other phi0 (same scene, top, drag, dt, levels)")
+                    help="keep the existing output's runs of other laws or other phi0 (same scene, top, drag, dt, levels, --set values)")
     ap.add_argument("--distance", type=float, default=2.0, help="drag distance in plate depths")
     ap.add_argument("--time-step", type=float, default=0.1, help="fem.time_step in d/v")
     ap.add_argument("--dt-per-h", type=float, default=None, metavar="C",
@@ -698,7 +712,8 @@ def main(argv=None):
         # outputs from before --scene/--top were paper-bulk runs with its (fixed) top
         om.setdefault("top", "fixed")
         om.setdefault("scene", "paper-bulk")
-        keys = ("distance_d", "dt_d", "dt_per_h", "levels", "top", "scene")
+        om.setdefault("overrides", {})
+        keys = ("distance_d", "dt_d", "dt_per_h", "levels", "top", "scene", "overrides")
         if not all(om.get(k) == meta[k] for k in keys):
             ap.error(f"--add: {stem}.json was run with other settings ({ {k: om.get(k) for k in keys} }); "
                      f"this run: { {k: meta[k] for k in keys} }")
@@ -736,12 +751,14 @@ MERGE_KEYS = ("scene", "top", "overrides", "distance_d", "dt_d", "dt_per_h", "la
 
 def merged_study(study, other, tag):
     """``study`` (a stored json: meta, runs) with the runs of ``other``, the study ``--tag tag`` run with the
-    same settings (:data:`MERGE_KEYS`) on levels that ``study`` does not hold: one study over all the levels,
-    its meta saying which runs came from where. Merging a tag again replaces the runs it brought before.
+    same settings (:data:`MERGE_KEYS`): one study over all their levels and φ0, its meta saying which run came
+    from where and on which commit. A run (φ0, law, h) in both must be the same record (as when ``other``
+    was merged into ``study`` before, or the two merged a third); two different records of one run are
+    refused. Merging a tag again replaces the runs it brought before.
 
     >>> m = {"scene": "s", "top": "fixed", "overrides": {}, "distance_d": 8, "dt_d": None, "dt_per_h": 0.25,
     ...      "laws": ["local"], "partial": False}
-    >>> run = lambda phi0, h: {"phi0": phi0, "law": "local", "h": h}
+    >>> run = lambda phi0, h, F=1.0: {"phi0": phi0, "law": "local", "h": h, "F_mean": F}
     >>> a = {"meta": {**m, "levels": [0.1, 0.05], "phi0": [0.6, 0.61]},
     ...      "runs": [run(p, h) for p in (0.6, 0.61) for h in (0.1, 0.05)]}
     >>> b = {"meta": {**m, "levels": [0.035], "phi0": [0.63, 0.6]}, "runs": [run(0.63, 0.035), run(0.6, 0.035)]}
@@ -750,6 +767,16 @@ def merged_study(study, other, tag):
     ([0.1, 0.05, 0.035], [0.6, 0.61, 0.63], ['fine'])
     >>> [(r["phi0"], r["h"]) for r in ab["runs"]]
     [(0.6, 0.1), (0.6, 0.05), (0.6, 0.035), (0.61, 0.1), (0.61, 0.05), (0.63, 0.035)]
+
+    A level both hold, at other φ0, and a run both hold with the same record:
+
+    >>> c = {"meta": {**m, "levels": [0.05], "phi0": [0.63, 0.6]}, "runs": [run(0.63, 0.05), run(0.6, 0.05)]}
+    >>> [(r["phi0"], r["h"]) for r in merged_study(a, c, "dense")["runs"]]
+    [(0.6, 0.1), (0.6, 0.05), (0.61, 0.1), (0.61, 0.05), (0.63, 0.05)]
+    >>> merged_study(a, {**c, "runs": [run(0.6, 0.05, F=2.0)]}, "x")
+    Traceback (most recent call last):
+    ...
+    ValueError: runs (phi0, law, h) [(0.6, 'local', 0.05)] are in both studies with other results; merge studies of other runs
     >>> merged_study(a, {**b, "meta": {**b["meta"], "dt_per_h": 0.5}}, "x")
     Traceback (most recent call last):
     ...
@@ -762,15 +789,20 @@ def merged_study(study, other, tag):
     if diff:
         raise ValueError("it was run with other settings: " + "; ".join(diff))
     earlier = [e for e in meta.get("merged", []) if e["tag"] == tag]
-    runs = [r for r in study["runs"] if not any(r["h"] in e["levels"] for e in earlier)]
-    own = {r["h"] for r in runs}
-    if own & set(om["levels"]):
-        raise ValueError(f"levels {sorted(own & set(om['levels']))} are in both studies; merge studies of other levels")
+    runs = [r for r in study["runs"] if not any(brought(e, r) for e in earlier)]
+    own = {run_key(r): r for r in runs}
+    clash = [run_key(r) for r in other["runs"] if run_key(r) in own and own[run_key(r)] != r]
+    if clash:
+        raise ValueError(f"runs (phi0, law, h) {clash} are in both studies with other results; "
+                         "merge studies of other runs")
     meta["merged"] = [e for e in meta.get("merged", []) if e["tag"] != tag] + [
-        {"tag": tag, "levels": om["levels"], **{k: om.get(k) for k in ("command", "commit", "started_utc", "wall_s")}}]
-    meta["levels"] = sorted(own | set(om["levels"]), reverse=True)
+        {"tag": tag, "levels": om["levels"],
+         "runs": [{"phi0": r["phi0"], "law": r["law"], "h": r["h"], "commit": run_commit(om, r)}
+                  for r in other["runs"]],
+         **{k: om.get(k) for k in ("command", "commit", "started_utc", "wall_s")}}]
+    meta["levels"] = sorted({r["h"] for r in runs} | set(om["levels"]), reverse=True)
     meta["phi0"] = list(meta["phi0"]) + [p for p in om["phi0"] if p not in meta["phi0"]]
-    runs += list(other["runs"])
+    runs += [r for r in other["runs"] if run_key(r) not in own]
     runs.sort(key=lambda r: (meta["phi0"].index(r["phi0"]), meta["laws"].index(r["law"]), -r["h"]))
     return {"meta": meta, "runs": runs}
 

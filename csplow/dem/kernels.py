@@ -789,7 +789,6 @@ def contact_stress(x, y, vx, vy, w, rad, kind, nstart, nj, hist, kn, kt, gn, gt,
     syy = 0.0
     sxy = 0.0
     syx = 0.0
-    cgt = gt / kt if kt > 0.0 else 0.0
     for i in range(len(x)):
         for k in range(nstart[i], nstart[i + 1]):
             j = nj[k]

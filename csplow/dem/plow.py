@@ -33,7 +33,7 @@ import numpy as np
 from ..errors import InputError, SimulationError
 from ..results import RunResult
 from . import measure, prep, units
-from .engine import MOBILE, REMOVED, DiskSystem, load_checkpoint, save_checkpoint
+from .engine import MOBILE, REMOVED, load_checkpoint, save_checkpoint
 
 CHECKPOINT = "dem_checkpoint.npz"
 BED = "dem_bed.npz"

@@ -61,7 +61,6 @@ def build_cell(width=40.0, height=20.0, *, spread=0.17, kn=2e4, restitution=0.4,
     a = 1.05 * dmax
     ncol = int(width / a)
     n_grains = int(round(0.82 * width * height / (math.pi / 4 * (1 + spread**2 / 3))))
-    nrow = int(math.ceil(n_grains / ncol))
     ii = np.arange(n_grains)
     mx = (ii % ncol + 0.5) * (width / ncol)
     my = 1.0 + a * (ii // ncol + 0.5)

@@ -237,7 +237,7 @@ class RegularisedNewton:
         """Newton at one δ from (u, p) (default: the Dirichlet data, p = 0). Returns a LevelResult;
         raises nothing."""
         t0 = time.perf_counter()
-        D, pb = self.D, self.pb
+        D = self.D
         if u is None:
             u, p = self.initial_guess(delta)
         u, p = u.copy(), (np.zeros(D.np_) if p is None else p.copy())

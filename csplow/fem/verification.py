@@ -78,7 +78,6 @@ def solve_stokes_mms(n: int):
     eta = eta_exact(X, Z)
     A = D.viscous_matrix(eta)
     fq = f_exact(X, Z)
-    Fx = D.ub.basis  # noqa
     # load int f . v with quadrature-point f
     V = np.stack([np.asarray(D.ub.basis[i][0]) for i in range(D.ub.Nbfun)], axis=-1)
     fe = np.einsum("eq,ceqi,ceq->ei", D.w, V, fq)

@@ -3,6 +3,6 @@
 See :mod:`csplow.wedge.model` for the closed forms and the A-B-C shear-band cycle.
 """
 
-from .model import (  # noqa: F401
-    WedgeCycle, cycle, force, force_min, run, theta_max, theta_min,
-)
+from .model import WedgeCycle, cycle, force, force_min, run, theta_max, theta_min
+
+__all__ = ["WedgeCycle", "cycle", "force", "force_min", "run", "theta_max", "theta_min"]

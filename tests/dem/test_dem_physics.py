@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from csplow.dem import units
-from csplow.dem.engine import FROZEN, DiskSystem
+from csplow.dem.engine import DiskSystem
 from csplow.errors import InputError
 
 KN = 2.0e4

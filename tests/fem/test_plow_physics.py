@@ -1,6 +1,5 @@
 """Plow physics on a coarse mesh: sign of the net dilation around phi_c, domain-size independence."""
 
-import numpy as np
 import pytest
 
 from csplow import load_scene

@@ -1,6 +1,5 @@
 """Variable-viscosity Stokes step (CCR x P1DG): manufactured solution, optimal rates, local conservation."""
 
-import numpy as np
 import pytest
 
 from csplow.fem.verification import observed_orders, solve_stokes_mms
