@@ -309,6 +309,27 @@ def sigma_halves(r):
         return ()
 
 
+def standard_errors(r):
+    """(SE of σ_F [N], SE of ΔL/d) over the analysis window by csplow.analysis's batch means over its
+    load–release cycles, from the stored record (as :func:`sigma_halves`); None where the window holds fewer
+    than two whole cycles or the record does not oscillate."""
+    rec = r.get("record")
+    if not rec or not oscillating(r):
+        return None, None
+    x, F = np.asarray(rec["x_d"]), np.asarray(rec["F_N"])
+    w = x >= rec["window_d"] - 1e-9
+    try:
+        FD = analysis.drag_force(x[w], F[w])
+        return analysis.sigma_F_standard_error(x[w], FD), analysis.delta_L_standard_error(x[w], FD)
+    except analysis.AnalysisError:
+        return None, None
+
+
+def _pm(v, se, fmt):
+    """``v ± se`` (``v`` alone where the error is undefined)."""
+    return _f(v, fmt) + ("" if se is None or v is None else f" ± {format(se, fmt)}")
+
+
 def table(rows):
     head = ("| φ0 | φ0−φc | v [cm/s] | plate | F_D [N] | F_D/ρgWd² | σ_F [N] (each half of the window) | σ_F/ρgWd² "
             "| ΔL/d (crossings; period CV) | renewals: n, spacing/d, jump/d; collapses | θ mean [range] (°) "
@@ -321,9 +342,11 @@ def table(rows):
         if "error" in r:
             lines.append(lead + f" failed after {r['steps_done']} steps: {r['error'][:120]} |" + " |" * 10)
             continue
+        se_s, se_l = standard_errors(r)
         lines.append(
-            lead + f" {r['mean_force_N']:.4g} | {r['mean_force_over_rho_g_W_d2']:.3f} | {r['sigma_F_N']:.3g} "
-            f"({', '.join(f'{v:.3g}' for v in sigma_halves(r)) or '—'}) | {r['sigma_F_over_rho_g_W_d2']:.4f} | {_f(r['delta_L_over_d'], '.2f')} ({r['n_positive_crossings']}; "
+            lead + f" {r['mean_force_N']:.4g} | {r['mean_force_over_rho_g_W_d2']:.3f} | {_pm(r['sigma_F_N'], se_s, '.3g')} "
+            f"({', '.join(f'{v:.3g}' for v in sigma_halves(r)) or '—'}) | {r['sigma_F_over_rho_g_W_d2']:.4f} | "
+            f"{_pm(r['delta_L_over_d'], se_l, '.2f')} ({r['n_positive_crossings']}; "
             f"{_f(r['period_cv'], '.2f')}) | {r['renewals']}, {_f(r['renewal_spacing_d'], '.2f')}, "
             f"{_f(r['renewal_jump_d'], '.2f')}; {r['collapses']} | {r['theta_mean_deg']:.1f} "
             f"[{r['theta_range_deg'][0]:.1f}, {r['theta_range_deg'][1]:.1f}] | {_f(r['theta_F_correlation'], '+.2f')} | "
