@@ -24,10 +24,12 @@ The yield pressure is the vertex average of the element-mean pressure ('smooth')
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 
 from .linalg import SaddleSolver
 
@@ -76,66 +78,146 @@ class StallWatch:
         return False
 
 
+@njit(cache=True)
+def _tau_point(gd, p, mu_qs, dmu, cI, I0, Ka, delta):
+    """tau(gamma_dot) and dtau/dgamma_dot at one point (the formula of :func:`shear_stress`, p >= 0)."""
+    sp_ = math.sqrt(p)
+    if delta > 0.0:
+        rt = math.sqrt(gd * gd + delta * delta)
+        tau = mu_qs * p * gd / rt
+        dtau = mu_qs * p * delta * delta / (rt * rt * rt)
+    else:
+        tau, dtau = mu_qs * p, 0.0
+    # p I/(I + I0) = p cI gd / (cI gd + I0 sqrt p), 0 where both vanish
+    den = cI * gd + I0 * sp_
+    if den > 0.0:
+        tau += dmu * p * cI * gd / den
+        dtau += dmu * p * cI * I0 * sp_ / (den * den)
+    return tau + Ka * cI * gd * sp_, dtau + Ka * cI * sp_
+
+
+@njit(cache=True)
+def _shear_stress_points(gd, p, mu_qs, dmu, cI, I0, Ka, delta):
+    tau, dtau = np.empty(gd.size), np.empty(gd.size)
+    for i in range(gd.size):
+        tau[i], dtau[i] = _tau_point(gd[i], p[i], mu_qs[i], dmu, cI, I0, Ka, delta)
+    return tau, dtau
+
+
+@njit(cache=True)
+def _project_newton(Lam, r, p, mu_qs, dmu, cI, I0, Ka, delta, s0, warm, tol):
+    """The projection's safeguarded Newton, point by point, each point until its residual
+    |r s + sqrt2 tau(sqrt2 s) - |Lambda|| is at most ``tol`` |Lambda| (or s is at round-off; 60 iterations
+    at most)."""
+    sq2 = math.sqrt(2.0)
+    out = np.zeros(Lam.size)
+    for i in range(Lam.size):
+        tau0, _ = _tau_point(0.0, p[i], mu_qs[i], dmu, cI, I0, Ka, delta)
+        excess = Lam[i] - sq2 * tau0
+        if excess <= 0.0:
+            continue
+        lo, hi = 0.0, Lam[i] / r[i]
+        s = min(max(s0[i], 0.0), hi) if warm else excess / r[i]
+        for _ in range(60):
+            tau, dtau = _tau_point(sq2 * s, p[i], mu_qs[i], dmu, cI, I0, Ka, delta)
+            F = r[i] * s + sq2 * tau - Lam[i]
+            if abs(F) <= tol * Lam[i]:
+                break
+            if F < 0.0:
+                lo = s
+            else:
+                hi = s
+            s_new = s - F / (r[i] + 2.0 * dtau)
+            if s_new <= lo or s_new >= hi:
+                s_new = 0.5 * (lo + hi)
+            if abs(s_new - s) <= 1e-15 * s:  # at round-off: no better s exists in floating point
+                s = s_new
+                break
+            s = s_new
+        out[i] = s
+    return out
+
+
+def _law_points(law, p, phi, *arrays):
+    """The flat float arrays of the pointwise kernels: p, mu_qs(phi) = max(mu_s + K (phi - phi_c), 0) and
+    ``arrays``, broadcast together, with the shape to restore."""
+    bc = np.broadcast_arrays(np.asarray(p, dtype=float), np.asarray(phi, dtype=float),
+                             *(np.asarray(x, dtype=float) for x in arrays))
+    flat = [np.ascontiguousarray(x).ravel() for x in bc]
+    mu_qs = np.maximum(law.mu_s + law.K * (flat[1] - law.phi_c), 0.0)
+    return bc[0].shape, flat[0], mu_qs, flat[2:]
+
+
 def shear_stress(gd, p, phi, law, delta=0.0):
     """tau(gamma_dot) = mu_eff(phi, I) p with I = c_I gamma_dot / sqrt(p), finite at p = 0.
 
     Returns (tau, dtau/dgamma_dot). mu_eff = mu_s + K (phi - phi_c) + dmu I/(I + I0) + K a I.
     With ``delta`` > 0 the rate-independent part is regularised as in the viscosity
     eta = mu p / sqrt(gamma_dot^2 + delta^2): tau_qs = mu_qs p gamma_dot / sqrt(gamma_dot^2 + delta^2)
-    (used only to show that the force does not depend on delta; the solver default is delta = 0).
+    (the scene's default, fem.regularisation = 1e-3 v/d; docs/fem.md compares it with delta = 0).
+
+    >>> from csplow.fem.law import Law
+    >>> law = Law(0.38, 0.64, 0.28, 0.6, 4.38, 0.2, c_I=0.01)
+    >>> tau, dtau = shear_stress(np.array([0.0, 28.0]), 1.0, 0.6, law)   # I = 0, then I = I0: mu_s + dmu/2 + K a I0
+    >>> [round(float(t), 6) for t in tau]
+    [0.38, 0.75528]
     """
-    sp_ = np.sqrt(p)
-    mu_qs = np.maximum(law.mu_s + law.K * (phi - law.phi_c), 0.0)
-    if delta > 0:
-        rt = np.sqrt(gd**2 + delta**2)
-        tau = mu_qs * p * gd / rt
-        dtau = mu_qs * p * delta**2 / rt**3
-    else:
-        tau, dtau = mu_qs * p, np.zeros_like(gd)
-    dmu = law.mu_2 - law.mu_s
-    if dmu == 0.0 and law.K * law.a == 0.0:
-        return tau, dtau
-    cI = law.c_I
-    # p I/(I + I0) = p cI gd / (cI gd + I0 sqrt p)
-    den = cI * gd + law.I0 * sp_
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ok = den > 0
-        dd = np.where(ok, den, 1.0)
-        frac = np.where(ok, p * cI * gd / dd, 0.0)
-        dfrac = np.where(ok, p * cI * law.I0 * sp_ / dd**2, 0.0)
-    tau = tau + dmu * frac + law.K * law.a * cI * gd * sp_
-    dtau = dtau + dmu * dfrac + law.K * law.a * cI * sp_
-    return tau, dtau
+    shape, p_, mu_qs, (gd_,) = _law_points(law, p, phi, gd)
+    tau, dtau = _shear_stress_points(gd_, p_, mu_qs, law.mu_2 - law.mu_s, law.c_I, law.I0, law.K * law.a,
+                                     float(delta))
+    return tau.reshape(shape), dtau.reshape(shape)
 
 
-def project(Lam_norm, r, p, phi, law, delta=0.0, s0=None):
+def project(Lam_norm, r, p, phi, law, delta=0.0, s0=None, newton=False):
     """|q| from r|q| + sqrt2 tau(sqrt2 |q|) = |Lambda| (0 where |Lambda| <= sqrt2 tau(0)).
 
-    The left side is increasing in |q|; safeguarded Newton inside the bracket [0, |Lambda|/r].
+    The left side is increasing in |q|. With the regularised law (``delta`` > 0, the scene's default) a
+    safeguarded Newton inside the bracket [0, |Lambda|/r], warm-started from ``s0``, solves it point by
+    point (compiled, :func:`_project_newton`), each point until its residual is at most 1e-12 |Lambda|
+    (as vectorised numpy, every point iterated until the slowest had converged, 7 iterations on average,
+    this cost 37 % of a coarse plow step). With ``delta`` = 0 it is solved in closed form: with s = |q| and
+    tau = mu_qs p + dmu p c_I gd / (c_I gd + I0 sqrt p) + K a c_I gd sqrt p (gd = sqrt2 s,
+    :func:`shear_stress`), multiplying by the positive denominator leaves the quadratic
+
+        A s^2 + B s + C = 0,  A = a1 e,  B = a1 f + c0 e + 2 dmu c_I p,  C = c0 f,
+        a1 = r + 2 K a c_I sqrt p,  c0 = sqrt2 mu_qs p - |Lambda|,  e = sqrt2 c_I,  f = I0 sqrt p,
+
+    whose roots have the product C/A <= 0 where the point yields (c0 < 0): the non-negative one is the
+    projection, taken in the form without cancellation, exact to round-off (``newton=True`` takes the
+    Newton instead, to check it).
+
+    >>> from csplow.fem.law import Law
+    >>> law = Law(0.38, 0.64, 0.28, 0.6, 4.38, 0.2, c_I=0.01)   # mu_s, mu_2, I0, phi_c, K, a
+    >>> Lam, r, p, phi = np.array([0.5, 2.0, 9.0, 1.0]), 1.0, np.array([1.0, 1.0, 4.0, 0.0]), np.full(4, 0.62)
+    >>> s = project(Lam, r, p, phi, law)
+    >>> float(s[0]), float(s[3])         # below the yield stress: rigid; at p = 0: no strength, s = |Lambda|/r
+    (0.0, 1.0)
+    >>> tau, _ = shear_stress(SQ2 * s, p, phi, law)
+    >>> bool(np.allclose(r * s[1:] + SQ2 * tau[1:], Lam[1:], rtol=1e-13, atol=0))
+    True
+    >>> bool(np.allclose(s, project(Lam, r, p, phi, law, newton=True), rtol=1e-9, atol=1e-12))
+    True
     """
-    tau0, _ = shear_stress(np.zeros_like(Lam_norm), p, phi, law, delta)
+    dmu, Ka = law.mu_2 - law.mu_s, law.K * law.a
+    if delta > 0.0 or newton:
+        shape, p_, mu_qs, (Lam_, r_, s0_) = _law_points(law, p, phi, Lam_norm, r, 0.0 if s0 is None else s0)
+        out = _project_newton(Lam_, r_, p_, mu_qs, dmu, law.c_I, law.I0, Ka, float(delta), s0_, s0 is not None,
+                              1e-12)
+        return out.reshape(shape)
+    tau0, _ = shear_stress(np.zeros_like(Lam_norm), p, phi, law)
     excess = Lam_norm - SQ2 * tau0
     yielded = excess > 0
-    s = np.where(yielded, excess / r, 0.0)
-    if delta == 0.0 and law.mu_2 == law.mu_s and law.K * law.a == 0.0:
-        return s
-    lo, hi = np.zeros_like(s), np.where(yielded, Lam_norm / r, 0.0)
-    if s0 is not None:  # warm start from the previous iterate
-        s = np.where(yielded, np.clip(s0, 0.0, hi), 0.0)
-    for _ in range(60):
-        tau, dtau = shear_stress(SQ2 * s, p, phi, law, delta)
-        F = r * s + SQ2 * tau - Lam_norm
-        lo = np.where(F < 0, s, lo)
-        hi = np.where(F > 0, s, hi)
-        dF = r + 2.0 * dtau
-        s_new = s - F / dF
-        bad = (s_new <= lo) | (s_new >= hi)
-        s_new = np.where(bad, 0.5 * (lo + hi), s_new)
-        s_new = np.where(yielded, s_new, 0.0)
-        if np.max(np.abs(s_new - s) * r) <= 1e-10 * max(1.0, float(np.max(Lam_norm))):
-            return s_new
-        s = s_new
-    return s
+    if (dmu == 0.0 and Ka == 0.0) or law.c_I == 0.0:  # rate-independent: tau = mu_qs p
+        return np.where(yielded, excess / r, 0.0)
+    sp_ = np.sqrt(p)
+    a1 = r + 2.0 * Ka * law.c_I * sp_
+    c0 = -excess
+    e, f = SQ2 * law.c_I, law.I0 * sp_
+    A, B, C = a1 * e, a1 * f + c0 * e + 2.0 * dmu * law.c_I * p, c0 * f
+    D = np.sqrt(np.maximum(B * B - 4.0 * A * C, 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = np.where(B <= 0.0, (D - B) / (2.0 * A), -2.0 * C / np.where(B > 0.0, B + D, 1.0))
+    return np.where(yielded, root, 0.0)
 
 
 def dilatancy_rate(law, phi_q, gd, py, dt=0.0, fluidity=None, g_q=None, creep_dilates=True):
