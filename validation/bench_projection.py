@@ -64,13 +64,37 @@ def timed(scene, project):
     return time.process_time() - t0, np.asarray(r.F_x), int(r.cost["nonlinear_iterations"]), r.cost["pointwise_seconds"]
 
 
+def write(stem, meta, rows):
+    """The benchmark's table, docs/figures/<stem>.md."""
+    lines = [f"# ALG2's projection: compiled per-point Newton against {meta['against']}'s vectorised Newton", "",
+             f"`{meta['command']}` ({meta['date_utc']} UTC; paper-bulk, φ0 = 0.63, fixed top, Δt = h/4, δ = 10⁻³ v/d, "
+             "one core; runs in the order new, old, new). CPU: the whole run, the initial state's pressure updates "
+             "and the steps; the pointwise column: ALG2's step 2 inside the steps only", "",
+             "| h/d | steps | CPU new (two runs) | CPU old | ratio new/old | ALG2's pointwise step new / old "
+             "| ALG2 it. new / old | largest force difference |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['h']:g} | {r['steps']} | {r['cpu_new_s'][0]:.1f}, {r['cpu_new_s'][1]:.1f} s | "
+                     f"{r['cpu_old_s']:.1f} s | {r['cpu_ratio']:.2f} | {r['pointwise_new_s'][0]:.1f} / {r['pointwise_old_s']:.1f} s | "
+                     f"{r['iterations_new']} / {r['iterations_old']} | "
+                     f"{r['max_rel_force_difference']:.1e} |")
+    (FIG / f"{stem}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--against", default=AGAINST, help=f"git revision of the reference projection (default {AGAINST})")
     ap.add_argument("--levels", type=float, nargs="+", default=[0.14, 0.1])
     ap.add_argument("--steps", type=int, default=6)
-    ap.add_argument("--quick", action="store_true", help="h = 0.14 d, 2 steps (CI)")
+    ap.add_argument("--quick", action="store_true", help="h = 0.14 d, 2 steps")
+    ap.add_argument("--replot", action="store_true", help="the table again from the stored json")
     a = ap.parse_args(argv)
+    stem = "bench_projection" + ("_quick" if a.quick else "")
+    if a.replot:
+        doc = json.loads((FIG / f"{stem}.json").read_text())
+        write(stem, doc["meta"], doc["rows"])
+        return
     levels, steps = ([0.14], 2) if a.quick else (a.levels, a.steps)
     new, old = alg2.project, project_at(a.against)
     run(plow(levels[0], 1))  # compile the kernels before any timing
@@ -85,25 +109,12 @@ def main(argv=None):
                      "max_rel_force_difference": float(np.max(np.abs(F1 - F0) / np.abs(F0))),
                      "new_runs_identical": bool(np.array_equal(F1, F2))})
         print(json.dumps(rows[-1]), flush=True)
-    stem = "bench_projection" + ("_quick" if a.quick else "")
     meta = {"against": a.against, "command": "python validation/bench_projection.py" + " ".join(
         [""] + (["--quick"] if a.quick else []) + ([f"--against {a.against}"] if a.against != AGAINST else [])),
         "date_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime()), "python": sys.version.split()[0]}
     FIG.mkdir(parents=True, exist_ok=True)
     (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
-    lines = [f"# ALG2's projection: compiled per-point Newton against {a.against}'s vectorised Newton", "",
-             f"`{meta['command']}` ({meta['date_utc']} UTC; paper-bulk, φ0 = 0.63, fixed top, Δt = h/4, δ = 10⁻³ v/d, "
-             "one core, CPU time; runs in the order new, old, new)", "",
-             "| h/d | steps | CPU new (two runs) | CPU old | ratio new/old | ALG2's pointwise step new / old "
-             "| ALG2 it. new / old | largest force difference |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['h']:g} | {r['steps']} | {r['cpu_new_s'][0]:.1f}, {r['cpu_new_s'][1]:.1f} s | "
-                     f"{r['cpu_old_s']:.1f} s | {r['cpu_ratio']:.2f} | {r['pointwise_new_s'][0]:.1f} / {r['pointwise_old_s']:.1f} s | "
-                     f"{r['iterations_new']} / {r['iterations_old']} | "
-                     f"{r['max_rel_force_difference']:.1e} |")
-    (FIG / f"{stem}.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write(stem, meta, rows)
 
 
 if __name__ == "__main__":
