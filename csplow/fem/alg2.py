@@ -251,8 +251,9 @@ class Anderson:
     above the tolerance, it recombines the cycle's iterates into one that leaves it (docs/fem.md "Anderson
     acceleration"). The least-squares problem is solved by its m x m normal equations, kept up to date one
     column at a time (O(n m) per step, not the O(n m²) of a QR), with a relative ridge ``ridge`` that keeps
-    them solvable when the differences become parallel. Safeguard: where ||f|| grows beyond ``restart``
-    times the smallest seen, the history is dropped and the plain iterate taken.
+    them solvable when the differences become parallel; the differences live in two (m, n) arrays used as
+    ring buffers, so that each step is three matrix-vector products. Safeguard: where ||f|| grows beyond
+    ``restart`` times the smallest seen, the history is dropped and the plain iterate taken.
 
     >>> M = np.diag([0.99, 0.98, 0.95, 0.9, 0.5]); b = np.ones(5)     # x = M x + b, fixed point b/(1 - diag M)
     >>> aa, x = Anderson(5), np.zeros(5)
@@ -265,16 +266,17 @@ class Anderson:
     def __init__(self, m, ridge=1e-12, restart=10.0):
         self.m, self.ridge, self.restart = int(m), float(ridge), float(restart)
         self.restarts = 0
+        self.DG = self.DF = None  # (m, n): the differences, in ring-buffer slots
         self._reset()
         self.best = np.inf
 
     def _reset(self):
-        self.dG, self.dF = [], []
-        self.gram = np.zeros((0, 0))
+        self.k = self.head = 0  # filled slots; the slot the next difference overwrites (the oldest)
+        self.gram = np.zeros((self.m, self.m))  # DF DF^T, in slot order
         self.g_prev = self.f_prev = None
 
     def step(self, x, g):
-        """The accelerated iterate from the current one ``x`` and its plain image ``g`` = G(x)."""
+        """The accelerated iterate (a new array) from the current one ``x`` and its plain image ``g`` = G(x)."""
         f = g - x
         nf = float(np.linalg.norm(f))
         if nf > self.restart * self.best:  # diverging: restart from the plain iterate
@@ -282,29 +284,24 @@ class Anderson:
             self.restarts += 1
             self.best = nf
         if self.g_prev is not None:
-            df = f - self.f_prev
-            if len(self.dF) == self.m:
-                self.dG.pop(0)
-                self.dF.pop(0)
-                self.gram = self.gram[1:, 1:]
-            cross = np.array([float(c @ df) for c in self.dF])
-            k = len(self.dF)
-            gram = np.empty((k + 1, k + 1))
-            gram[:k, :k], gram[:k, k], gram[k, :k], gram[k, k] = self.gram, cross, cross, float(df @ df)
-            self.gram = gram
-            self.dG.append(g - self.g_prev)
-            self.dF.append(df)
+            if self.DF is None:
+                self.DG, self.DF = np.empty((self.m, f.size)), np.empty((self.m, f.size))
+            j = self.head
+            np.subtract(f, self.f_prev, out=self.DF[j])
+            np.subtract(g, self.g_prev, out=self.DG[j])
+            self.k, self.head = min(self.k + 1, self.m), (j + 1) % self.m
+            col = self.DF[:self.k] @ self.DF[j]
+            self.gram[j, :self.k] = col
+            self.gram[:self.k, j] = col
         self.g_prev, self.f_prev = g, f
         self.best = min(self.best, nf)
-        if not self.dF:
-            return g
-        rhs = np.array([float(c @ f) for c in self.dF])
-        A = self.gram + self.ridge * max(float(np.trace(self.gram)), 1e-300) * np.eye(len(self.dF))
-        gam = np.linalg.solve(A, rhs)
-        out = g.copy()
-        for c, gk in zip(self.dG, gam):
-            out -= gk * c
-        return out
+        k = self.k
+        if k == 0:
+            return g.copy()
+        gram = self.gram[:k, :k]
+        A = gram + self.ridge * max(float(np.trace(gram)), 1e-300) * np.eye(k)
+        gam = np.linalg.solve(A, self.DF[:k] @ f)
+        return g - gam @ self.DG[:k]
 
 
 class ALG2:
@@ -430,6 +427,7 @@ class ALG2:
             return q_, lam_, np.maximum(py_, 0.0), lb_, sb_
 
         hist, F_hist = [], []
+        x_acc = None
         t_solve = t_point = 0.0
         converged = False
         watch = StallWatch(self.stall_window or self.max_iter + 1, STALL_DROP)
@@ -448,8 +446,8 @@ class ALG2:
             G = D.divergence_load(g)
             u, p = self.solver.solve(rhs, G, pb.u_dir)
             t1 = time.perf_counter()
-            if aa is not None:
-                x_old = pack(q, lam, py, lam_b, s_b)
+            if aa is not None:  # the iterate this iteration starts from: the last recombination, as unpacked
+                x_old = pack(q, lam, py, lam_b, s_b) if x_acc is None else x_acc
             s_u = D.strain(u)
             # the yield pressure follows p with under-relaxation: the plain fixed point in p has a
             # period-2 cycle (rigid at p > 0 <-> fluid at p < 0) along the band
@@ -484,7 +482,9 @@ class ALG2:
             # iterate the recombination starts from), so that the criterion means the same with and without it
             q_plain, lam_plain, plain_b = q, lam, (lam_b, s_b)
             if aa is not None:
-                q, lam, py, lam_b, s_b = unpack(aa.step(x_old, pack(q, lam, py, lam_b, s_b)))
+                x_acc = aa.step(x_old, pack(q, lam, py, lam_b, s_b))
+                q, lam, py, lam_b, s_b = unpack(x_acc)
+                x_acc[4 * nqp:5 * nqp] = np.maximum(x_acc[4 * nqp:5 * nqp], 0.0)  # py as unpacked
                 gd = SQ2 * np.sqrt((q**2).sum(0))
             t_point += time.perf_counter() - t1
             t_solve += t1 - t0
