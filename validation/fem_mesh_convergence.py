@@ -885,7 +885,9 @@ def transition_figure(rows, meta, path):
     ax[1].set_ylabel("ΔL / d (± SE; bars: shortest to longest event spacing)")
     ax[1].set_title("(b) oscillation length", fontsize=10)
     fig.suptitle(f"{meta['laws'][0]} law, {meta['scene']}, Δt = {meta.get('dt_per_h') or meta.get('dt_d')}"
-                 + (" h" if meta.get("dt_per_h") else " d/v") + f", {meta['distance_d']:g} d of drag", fontsize=11)
+                 + (" h" if meta.get("dt_per_h") else " d/v") + f", {meta['distance_d']:g} d of drag"
+                 + "".join(f", {k} = {v:g}" if isinstance(v, (int, float)) else f", {k} = {v}"
+                           for k, v in meta.get("overrides", {}).items()), fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
