@@ -331,8 +331,8 @@ def _pm(v, se, fmt):
 
 
 def table(rows):
-    head = ("| φ0 | φ0−φc | v [cm/s] | plate | F_D [N] | F_D/ρgWd² | σ_F [N] (each half of the window) | σ_F/ρgWd² "
-            "| ΔL/d (crossings; period CV) | renewals: n, spacing/d, jump/d; collapses | θ mean [range] (°) "
+    head = ("| φ0 | φ0−φc | v [cm/s] | plate | F_D [N] | F_D/ρgWd² | σ_F [N] ± SE (each half of the window) | σ_F/ρgWd² "
+            "| ΔL/d ± SE (crossings; period CV) | renewals: n, spacing/d, jump/d; collapses | θ mean [range] (°) "
             "| r(θ, F) | stationary fraction η / η̃ | u_η/v: median; co-moving / pivot-like share "
             "| wall / CPU s, steps, ALG2 its |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
