@@ -15,8 +15,13 @@ the ratios accelerated/plain of ALG2 iterations and CPU:
       default;
   (d) the retaining wall with the yield pressure relaxed towards the computed one inside the iteration (the
       quasi-static checks' mode, not the plow's): the map changes as it is iterated.
+With ``--against REV``, also
+  (e) the recombination's own cost: ``Anderson.step`` of this csplow against that of revision REV (its
+      module read from git, validation/revisions.py) on a 240 000-dimensional linear map (about the size of the
+      packed ALG2 state at h = 0.05 d), depth m, 200 steps each, alternating new, old, new; the ratio of the
+      times per step, and the largest difference of the iterates (round-off: the sums are ordered otherwise).
 
-Run alone:  python validation/bench_anderson.py [--depth 5] [--quick]
+Run alone:  python validation/bench_anderson.py [--depth 5] [--quick] [--against REV] [--replot]
 Writes:     docs/figures/bench_anderson.{json,md} (``--quick``: bench_anderson_quick.*, case (a) at 10⁻⁵ only)
 """
 
@@ -29,6 +34,8 @@ import sys
 import time
 from pathlib import Path
 
+
+import numpy as np
 
 from csplow import load_scene
 from csplow.errors import SimulationError
@@ -78,11 +85,33 @@ def plow(m, h, tol, steps):
     return {**row, "iterations": int(sum(solves)), "solves": len(solves), "cpu_s": time.process_time() - c0}
 
 
+def step_cost(m, rev, n=240_000, steps=200):
+    """Case (e): seconds per ``Anderson.step`` of this csplow and of revision ``rev`` on x -> M x + b."""
+    from csplow.fem.alg2 import Anderson
+    from revisions import module_at  # validation/revisions.py, beside this script
+
+    Old = module_at(rev, "csplow/fem/alg2.py", "csplow.fem").Anderson
+    rng = np.random.default_rng(0)
+    M, b = rng.uniform(0.5, 0.99, n), rng.normal(size=n)
+
+    def timed(cls):
+        aa, x = cls(m), np.zeros(n)
+        t0 = time.process_time()
+        for _ in range(steps):
+            x = aa.step(x, M * x + b)
+        return (time.process_time() - t0) / steps, x
+
+    (t1, x1), (t0, x0), (t2, _) = timed(Anderson), timed(Old), timed(Anderson)
+    return {"n": n, "steps": steps, "new_s_per_step": [t1, t2], "old_s_per_step": t0,
+            "ratio": 0.5 * (t1 + t2) / t0, "max_rel_difference": float(np.max(np.abs(x1 - x0)) / np.max(np.abs(x0)))}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--depth", type=int, default=5, help="Anderson depth m of the accelerated runs (default 5)")
     ap.add_argument("--quick", action="store_true", help="case (a) at 1e-5 only (seconds)")
     ap.add_argument("--replot", action="store_true", help="rewrite the table from the stored json")
+    ap.add_argument("--against", metavar="REV", help="also case (e): Anderson.step's cost against git revision REV's")
     a = ap.parse_args(argv)
     if a.replot:
         stem = "bench_anderson" + ("_quick" if a.quick else "")
@@ -110,8 +139,11 @@ def main(argv=None):
         print(json.dumps(rows[-1]), flush=True)
     stem = "bench_anderson" + ("_quick" if a.quick else "")
     cmd = "python validation/bench_anderson.py" + (f" --depth {a.depth}" if a.depth != 5 else "") + \
-        (" --quick" if a.quick else "")
+        (" --quick" if a.quick else "") + (f" --against {a.against}" if a.against else "")
     meta = {"command": cmd, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "depth": a.depth}
+    if a.against:
+        meta["step_cost"] = {"against": a.against, **step_cost(a.depth, a.against)}
+        print(json.dumps(meta["step_cost"]), flush=True)
     FIG.mkdir(parents=True, exist_ok=True)
     (FIG / f"{stem}.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     print(write({"meta": meta, "rows": rows}, stem))
@@ -137,6 +169,13 @@ def write(doc, stem):
             ans = " / ".join(f"{r['F_last']:.4f} ρgWd²" if r["converged"] else "—" for r in (p, q))
         lines.append(f"| {row['case']} | {row['setting']} | {cell(p)} | {cell(q)} | {q['iterations'] / p['iterations']:.2f} "
                      f"| {q['cpu_s'] / p['cpu_s']:.2f} | {ans} |")
+    sc = meta.get("step_cost")
+    if sc:
+        lines += ["", f"(e) the recombination alone, `Anderson.step` at depth {meta['depth']} on a {sc['n']:,}-dimensional "
+                  f"linear map, {sc['steps']} steps, against revision {sc['against']}'s: "
+                  f"{1e3 * sc['new_s_per_step'][0]:.2f} and {1e3 * sc['new_s_per_step'][1]:.2f} ms per step against "
+                  f"{1e3 * sc['old_s_per_step']:.2f} ms, ratio {sc['ratio']:.2f}; iterates equal to "
+                  f"{sc['max_rel_difference']:.0e} (relative)."]
     (FIG / f"{stem}.md").write_text("\n".join(lines) + "\n")
     return "\n".join(lines)
 

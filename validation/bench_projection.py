@@ -20,9 +20,7 @@ Writes:     docs/figures/bench_projection.{json,md} (``--quick``: bench_projecti
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -32,6 +30,7 @@ import numpy as np
 import csplow.fem.alg2 as alg2
 from csplow import load_scene
 from csplow.fem import run
+from revisions import module_at  # validation/revisions.py, beside this script
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -39,16 +38,8 @@ AGAINST = "3f29f35"  # the last commit with the vectorised numpy Newton
 
 
 def project_at(rev):
-    """``csplow.fem.alg2.project`` as it was at git revision ``rev`` (its module run inside csplow.fem, so its
-    relative imports resolve to this csplow)."""
-    src = subprocess.run(["git", "show", f"{rev}:csplow/fem/alg2.py"], cwd=ROOT, capture_output=True, text=True)
-    if src.returncode != 0:
-        raise SystemExit(f"bench_projection: error: --against {rev}: {src.stderr.strip() or 'not a revision'}")
-    spec = importlib.util.spec_from_loader("csplow.fem._alg2_at_rev", loader=None)
-    mod = importlib.util.module_from_spec(spec)
-    mod.__package__ = "csplow.fem"
-    exec(compile(src.stdout, f"{rev}:csplow/fem/alg2.py", "exec"), mod.__dict__)
-    return mod.project
+    """``csplow.fem.alg2.project`` as it was at git revision ``rev`` (validation/revisions.py)."""
+    return module_at(rev, "csplow/fem/alg2.py", "csplow.fem").project
 
 
 def plow(h, steps):
