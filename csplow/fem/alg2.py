@@ -11,7 +11,9 @@ under q = D'(u), div u = g (dilatancy), with the yield stress taken from the cur
   2. q pointwise:  Lambda = lambda + r D'(u);  |q| solves  r|q| + sqrt2 tau(sqrt2 |q|) = |Lambda|
      when |Lambda| > sqrt2 tau(0) (yielded), else q = 0 (rigid);  q parallel to Lambda;
   3. lambda += r (D'(u) - q).
-No regularisation: rigid zones are exactly rigid, the yield surface is exact (tau = mu_eff p).
+With delta = 0 (fem.regularisation = 0) rigid zones are exactly rigid and the yield surface exact
+(tau = mu_eff p); the scene's default delta = 1e-3 v/d regularises tau's rate-independent part
+(shear_stress; docs/fem.md compares the two).
 The tension cut-off is p+ = max(p, p_floor) in tau. The wall friction is a boundary multiplier of
 the same kind (slip s_b, traction lambda_b, |lambda_b| <= mu_w sigma_n).
 Converged: ||D'(u) - q|| / ||D'(u)|| < tol and the plate force drifts by less than tol (relative)
