@@ -422,11 +422,13 @@ class ALG2:
         def unpack(x):
             lam_ = (x[:2 * nqp].reshape(2, D.nel, D.nq)) * sr / sw
             q_ = (x[2 * nqp:4 * nqp].reshape(2, D.nel, D.nq)) / (sw * sr)
+            # the yield pressure stays >= 0, clipped in x itself: x is where the next iteration starts
+            np.maximum(x[4 * nqp:5 * nqp], 0.0, out=x[4 * nqp:5 * nqp])
             py_ = x[4 * nqp:5 * nqp].reshape(D.nel, D.nq) / sw
             nb_ = lam_b.size
             lb_ = x[5 * nqp:5 * nqp + nb_].reshape(lam_b.shape) * srb / swb
             sb_ = x[5 * nqp + nb_:].reshape(lam_b.shape) / (swb * srb)
-            return q_, lam_, np.maximum(py_, 0.0), lb_, sb_
+            return q_, lam_, py_, lb_, sb_
 
         hist, F_hist = [], []
         x_acc = None
@@ -486,7 +488,6 @@ class ALG2:
             if aa is not None:
                 x_acc = aa.step(x_old, pack(q, lam, py, lam_b, s_b))
                 q, lam, py, lam_b, s_b = unpack(x_acc)
-                x_acc[4 * nqp:5 * nqp] = np.maximum(x_acc[4 * nqp:5 * nqp], 0.0)  # py as unpacked
                 gd = SQ2 * np.sqrt((q**2).sum(0))
             t_point += time.perf_counter() - t1
             t_solve += t1 - t0
