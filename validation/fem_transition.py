@@ -295,16 +295,22 @@ def _f(v, fmt):
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
 
 
+def window_record(r):
+    """(x/d, F [N]) of a row's stored record over its analysis window, or None where it has no record."""
+    rec = r.get("record")
+    if not rec:
+        return None
+    x, F = np.asarray(rec["x_d"]), np.asarray(rec["F_N"])
+    w = x >= rec["window_d"] - 1e-9
+    return x[w], F[w]
+
+
 def sigma_halves(r):
     """σ_F [N] of each half of the analysis window (its sampling error, csplow.analysis.sigma_F_halves), from the
     stored record (so that --replot gives it for studies run before it was measured); () where undefined."""
-    rec = r.get("record")
-    if not rec:
-        return ()
-    x, F = np.asarray(rec["x_d"]), np.asarray(rec["F_N"])
-    w = x >= rec["window_d"] - 1e-9
+    xF = window_record(r)
     try:
-        return analysis.sigma_F_halves(x[w], F[w])
+        return () if xF is None else analysis.sigma_F_halves(*xF)
     except analysis.AnalysisError:
         return ()
 
@@ -313,14 +319,12 @@ def standard_errors(r):
     """(SE of σ_F [N], SE of ΔL/d) over the analysis window by csplow.analysis's batch means over its
     load–release cycles, from the stored record (as :func:`sigma_halves`); None where the window holds fewer
     than two whole cycles or the record does not oscillate."""
-    rec = r.get("record")
-    if not rec or not oscillating(r):
+    xF = window_record(r)
+    if xF is None or not oscillating(r):
         return None, None
-    x, F = np.asarray(rec["x_d"]), np.asarray(rec["F_N"])
-    w = x >= rec["window_d"] - 1e-9
     try:
-        FD = analysis.drag_force(x[w], F[w])
-        return analysis.sigma_F_standard_error(x[w], FD), analysis.delta_L_standard_error(x[w], FD)
+        FD = analysis.drag_force(*xF)
+        return analysis.sigma_F_standard_error(xF[0], FD), analysis.delta_L_standard_error(xF[0], FD)
     except analysis.AnalysisError:
         return None, None
 
