@@ -20,6 +20,9 @@ class _Parser(argparse.ArgumentParser):
         raise InputError(f"{self.prog}: {message} (see '{self.prog} --help')")
 
 
+CHECKPOINTS = {"dem": "dem_checkpoint.npz", "fem": "fem_checkpoint.npz"}  # the models that resume
+
+
 def _out_dir(requested: str | None, scene, model: str, resume: bool = False) -> Path:
     if requested is None:
         stamp = time.strftime("%Y%m%d-%H%M%S")
@@ -31,8 +34,10 @@ def _out_dir(requested: str | None, scene, model: str, resume: bool = False) -> 
         return out
     out = Path(requested)
     if resume:
-        if not (out / "dem_checkpoint.npz").is_file():
-            raise InputError(f"--resume: {requested} holds no dem_checkpoint.npz; resume a DEM run in the folder it wrote")
+        name = CHECKPOINTS[model]
+        if not (out / name).is_file():
+            raise InputError(f"--resume: {requested} holds no {name}; resume a {model.upper()} run in the folder it "
+                             "wrote (a FEM run checkpoints with --set fem.checkpoint_every=D)")
         return out
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise InputError(f"--out {requested}: exists and is not an empty folder; choose a new folder")
@@ -49,11 +54,12 @@ def _cmd_run(args) -> int:
     if args.model:
         scene = scene.with_values({"model": args.model})
     if args.resume:
-        if scene.model != "dem":
-            raise InputError(f"--resume: only the dem model checkpoints its runs, not {scene.model!r}")
+        if scene.model not in CHECKPOINTS:
+            raise InputError(f"--resume: only the {' and '.join(CHECKPOINTS)} models checkpoint their runs, "
+                             f"not {scene.model!r}")
         if not args.out:
             raise InputError("--resume needs --out DIR, the folder of the interrupted run")
-        scene = scene.with_values({"dem.resume": True})
+        scene = scene.with_values({f"{scene.model}.resume": True})
     model_module(scene.model)  # an unavailable model is refused before anything is written
     out = _out_dir(args.out, scene, scene.model, args.resume)
     result = run(scene, out_dir=out, progress=None if not args.quiet else False)
@@ -150,7 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override a scene value, e.g. --set material.phi0=0.61 (repeatable)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--resume", action="store_true",
-                   help="continue an interrupted DEM run from the checkpoint in --out (bit-identical record)")
+                   help="continue an interrupted DEM or FEM run from the checkpoint in --out (bit-identical "
+                        "record; a FEM run with a longer drag.distance extends a finished one)")
     r.set_defaults(func=_cmd_run)
 
     c = sub.add_parser("calibrate", help="measure the DEM material's mu(I), phi_eq(I), phi_c and K in a shear cell",

@@ -123,7 +123,8 @@ def test_progress_bar_follows_the_terminal():
 @pytest.mark.parametrize(
     "args, words",
     [
-        (["run", "paper-bulk", "--resume", "--out", "."], "only the dem model"),
+        (["run", "paper-bulk", "--resume", "--out", "."], "only the dem and fem models"),
+        (["run", "paper-bulk", "--model", "fem", "--resume", "--out", "."], "holds no fem_checkpoint.npz"),
         (["run", "dem-plow", "--resume"], "needs --out"),
         (["run", "dem-plow", "--resume", "--out", "."], "holds no dem_checkpoint.npz"),
         (["calibrate", "dem-plow", "--out", "exists.toml"], "exists; choose a new file"),

@@ -133,3 +133,26 @@ def test_fem_mesh_convergence_merges_only_studies_run_alike():
         errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
         assert len(errors) == 1 and says in errors[0] and "Traceback" not in proc.stderr, proc.stderr
     assert stored.stat().st_mtime == mtime
+
+
+def test_fem_mesh_convergence_checkpoints_continue_a_study(tmp_path):
+    """--checkpoints DIR: the same command again takes each finished run from its last checkpoint, the study's
+    own per-step record (band width, dense share, front) included, and gives the same rows."""
+    args = ("validation/fem_mesh_convergence.py", "--quick", "--laws", "local", "--levels", "0.14", "--tag",
+            "checkpointed", "--checkpoints", str(tmp_path))
+    out = FIG / "fem_mesh_convergence_checkpointed_quick.json"
+    try:
+        start = time.time()
+        run_script(*args)
+        first = fresh_json(out, start)
+        assert (tmp_path / "local-phi0-0.62-h-0.14" / "fem_checkpoint.npz").is_file()
+        start = time.time()
+        run_script(*args)
+        again = fresh_json(out, start)
+    finally:
+        for p in FIG.glob("fem_mesh_convergence_checkpointed_quick.*"):
+            p.unlink()
+    (a,), (b,) = first["runs"], again["runs"]
+    assert a["complete"] and len(a["F"]) == 7
+    costs = ("wall_s", "cpu_s")  # the second run's cost adds the reading of the checkpoint
+    assert {k: v for k, v in a.items() if k not in costs} == {k: v for k, v in b.items() if k not in costs}

@@ -93,9 +93,20 @@ class Recorder:
                            "front": resolved_front(xs, s, self.threshold), **shear_rates(step.state["gd"]), **bw})
         self.profile = (xs, s, float(step.theta))
 
+    def checkpoint_state(self):
+        """The record so far, for csplow.fem.run's checkpoints (``--checkpoints``)."""
+        prof = None if self.profile is None else [self.profile[0].tolist(), self.profile[1].tolist(), self.profile[2]]
+        return {"steps": self.steps, "profile": prof}
+
+    def restore(self, value):
+        self.steps = list(value["steps"])
+        p = value["profile"]
+        self.profile = None if p is None else (np.array(p[0]), np.array(p[1]), p[2])
+
 
 # ------------------------------------------------------------------------------------------ one run
 LAWS = ("local", "filtered", "nonlocal")
+CHECKPOINT_EVERY = 0.5  # d of plate travel between the checkpoints of --checkpoints
 OSCILLATING = 0.005  # sigma_F / <F> below which a record is steady and its Delta L is no period
 QUANTITIES = ("band_width", "F_mean", "sigma_F", "delta_L_d", "band_width_slope")  # with observed orders
 
@@ -116,16 +127,22 @@ def scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_ste
 
 
 def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, initial_outer=None, top=None,
-        overrides=None):
+        overrides=None, checkpoints=None):
+    """One run of the study. ``checkpoints``: a folder for the run's output (fields, checkpoints every
+    CHECKPOINT_EVERY d); a run whose folder holds a checkpoint continues from it (``fem.resume``), with the
+    record of the uninterrupted run."""
     from csplow.fem import run
 
     sc = scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps, initial_outer, top, overrides)
+    if checkpoints is not None:
+        sc = sc.with_values({"fem.checkpoint_every": CHECKPOINT_EVERY, "fem.resume": True})
+        checkpoints = Path(checkpoints) / f"{law}-phi0-{phi0:g}-h-{h:g}"
     row = {"phi0": phi0, "h": h, "filter_length": filter_length if law == "filtered" else 0.0, "law": law,
            "dt": time_step}
     t0 = time.perf_counter()
     rec = Recorder(0.5 * (phi0 + sc.material.phi_c), sc.fem.band_threshold)
     try:
-        r = run(sc, on_step=parallel.reporting(rec, distance_d))
+        r = run(sc, out_dir=checkpoints, on_step=parallel.reporting(rec, distance_d))
         row["error"] = None
     except (SimulationError, InputError, FloatingPointError, np.linalg.LinAlgError) as exc:
         r = None
@@ -622,6 +639,10 @@ def main(argv=None):
                     help="refine the time step with the mesh: fem.time_step = C h on each level (the band's shear "
                          "per step, ~ v dt / h, stays fixed); replaces --time-step")
     ap.add_argument("--jobs", type=int, default=1, help="runs at once, one thread each (default 1)")
+    ap.add_argument("--checkpoints", metavar="DIR", default=None,
+                    help="keep each run's fields and checkpoints (every %g d) in DIR/<law>-phi0-<phi0>-h-<h>: the same "
+                         "command run again continues each unfinished run from its last checkpoint (a study that "
+                         "outlasts a session), and takes the finished ones from their last" % CHECKPOINT_EVERY)
     ap.add_argument("--replot", action="store_true", help="table, orders and figure again from the stored json")
     ap.add_argument("--merge", action="append", default=[], metavar="TAG",
                     help="with --replot: take in the runs of the study --tag TAG, run with the same settings on "
@@ -812,7 +833,8 @@ def run_cases(cases, a, max_steps, initial_outer, overrides):
     yields each row as it completes, finest meshes started first."""
     args = [(a.scene, phi0, h, law, a.filter_length, a.distance, a.time_step if a.dt_per_h is None else a.dt_per_h * h,
              max_steps, initial_outer, a.top,
-             overrides) for phi0, law, h in cases]
+             overrides, None if a.checkpoints is None else str(Path(a.checkpoints).resolve()))
+            for phi0, law, h in cases]
     if a.jobs > 1:
         args.sort(key=lambda arg: arg[2])  # finest meshes first: the longest runs start at once
     for _, row in parallel.completed(one, args, a.jobs):

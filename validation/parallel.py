@@ -33,17 +33,28 @@ def report(fraction):
         _sink(fraction)
 
 
-def reporting(on_step, distance_d):
+class reporting:
     """``on_step`` for csplow.fem.run that also reports each step's share of the run's plate travel
-    ``distance_d`` (in d, as ``Step.x``) to the study's progress bar."""
-    last = [0.0]
+    ``distance_d`` (in d, as ``Step.x``) to the study's progress bar; the wrapped ``on_step``'s checkpoint
+    state (``checkpoint_state``/``restore``, csplow.fem.run) is handed through."""
 
-    def step_done(step):
-        on_step(step)
-        report(max(step.x - last[0], 0.0) / distance_d)
-        last[0] = step.x
+    def __init__(self, on_step, distance_d):
+        self.on_step, self.distance_d, self.last = on_step, distance_d, 0.0
+        if hasattr(on_step, "checkpoint_state"):
+            self.checkpoint_state, self.restore = self._checkpoint_state, self._restore
 
-    return step_done
+    def __call__(self, step):
+        self.on_step(step)
+        report(max(step.x - self.last, 0.0) / self.distance_d)
+        self.last = step.x
+
+    def _checkpoint_state(self):
+        return {"last": self.last, "on_step": self.on_step.checkpoint_state()}
+
+    def _restore(self, value):
+        self.last = value["last"]
+        report(self.last / self.distance_d)
+        self.on_step.restore(value["on_step"])
 
 
 def _worker(parent, progress_queue):

@@ -88,6 +88,25 @@ class Fluidity:
         self._direct = SymmetricSolver()  # the Jacobians are symmetric, on one pattern
 
     # -- nodal helpers --------------------------------------------------------------------------
+    def checkpoint_state(self) -> dict:
+        """The arrays a resumed plow needs for the same fluidity solves: the last fluidity (the next warm
+        start) and the Jacobian its linear solver was analysed with (:class:`SymmetricSolver`)."""
+        out = {} if self.g is None else {"g": self.g}
+        J = self._direct.analysed
+        if J is not None:
+            out.update(J_data=J.data, J_indices=J.indices, J_indptr=J.indptr)
+        return out
+
+    def restore(self, arrays: dict):
+        """Undo :meth:`checkpoint_state` (its arrays, by name)."""
+        import scipy.sparse as sp
+
+        self.g = arrays.get("g")
+        if "J_data" in arrays:
+            n = len(arrays["J_indptr"]) - 1
+            self._direct.analyse(sp.csr_matrix((arrays["J_data"], arrays["J_indices"], arrays["J_indptr"]),
+                                               shape=(n, n)))
+
     def to_nodes(self, f_q):
         """Area-weighted vertex average of the element means of a quadrature field (nel, nq)."""
         D = self.disc

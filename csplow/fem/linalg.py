@@ -145,6 +145,7 @@ class SymmetricSolver(_PardisoHandle):
         self.check = check
         self.fallbacks = self.solves = self.analyses = 0
         self._pattern = None  # (indptr, indices) of the analysed J
+        self.analysed = None  # the analysed J itself
         self._upper = None  # positions of J's upper triangle in J.data
         self._ps = new_pardiso(-2)
         if self._ps is not None:
@@ -153,7 +154,13 @@ class SymmetricSolver(_PardisoHandle):
 
     def _analyse(self, J: sp.csr_matrix):
         """Order and analyse J's pattern; nothing (``_upper`` None) where a diagonal entry is not stored,
-        which PARDISO's symmetric solvers need (a zero there must be stored explicitly)."""
+        which PARDISO's symmetric solvers need (a zero there must be stored explicitly).
+
+        The analysis depends on J's values too (the weighted matching and scaling, iparm 11 and 13, are
+        chosen here), so the factors of later matrices depend on the one analysed: ``analysed`` keeps it,
+        and :meth:`analyse` with it restores a solver that gives the same solutions to the last bit (a
+        resumed plow run)."""
+        self.analysed = J.copy()
         rows = np.repeat(np.arange(J.shape[0]), np.diff(J.indptr))
         self._pattern = (J.indptr.copy(), J.indices.copy())
         if np.count_nonzero(J.indices == rows) < J.shape[0]:
@@ -166,6 +173,13 @@ class SymmetricSolver(_PardisoHandle):
         self._ps.set_phase(11)
         self._ps._call_pardiso(self._U, np.zeros(J.shape[0]))
         self.analyses += 1
+
+    def analyse(self, J: sp.spmatrix):
+        """Analyse ``J`` (ordering, matching and scaling) for the matrices of its pattern that follow."""
+        J = sp.csr_matrix(J)
+        J.sort_indices()
+        if self._ps is not None:
+            self._analyse(J)
 
     def _superlu(self, J, b):
         self.fallbacks += 1

@@ -10,6 +10,8 @@ operators (and the one factorisation) on the moved mesh before the next solve.
 
 from __future__ import annotations
 
+import json
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +29,7 @@ from .problem import PlowProblem
 from .transport import Transport
 
 MIN_STEPS = 16
+CHECKPOINT = "fem_checkpoint.npz"
 
 
 class HelmholtzFilter:
@@ -151,7 +154,15 @@ def run(scene, out_dir=None, progress=False, on_step=None):
 
     ``on_step``: called with a :class:`Step` after every recorded step (n = 0 is the initial state), for
     measurements that the run itself does not make (validation/fem_transition.py, fem_mesh_convergence.py);
-    the solver never reads anything back from it."""
+    the solver never reads anything back from it. Where it has the methods ``checkpoint_state()`` (a
+    JSON-serialisable value) and ``restore(value)``, that value is saved in every checkpoint and handed back on
+    resume, so that its own record continues too.
+
+    Checkpoints (``fem.checkpoint_every`` > 0, with ``out_dir``): ``fem_checkpoint.npz`` holds everything the
+    march carries from a recorded step to the next (packing, ALG2 state, the nonlocal fluidity, the moving
+    top's surface, records, counters, the field writer's and ``on_step``'s state), written atomically after
+    the step's record; ``fem.resume = true`` continues from it, and the record is that of the uninterrupted
+    run, bit for bit (tests/fem/test_checkpoint.py)."""
     cpu0, wall0 = time.process_time(), time.perf_counter()
     f, H = _settings(scene)
     mat, plate = scene.material, scene.plate
@@ -196,85 +207,152 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         acc_tot = {}
         H_hist, t_remesh, nkin_tot, n_refactor = [top.h.copy()], 0.0, 0, 0
     phi = seeded_bed(prob, mat.phi0, mat.phi_c, f.seed_band_angle, f.seed_band_width)
-    state = solver.initial_state()
-    # the march lags the yield pressure by one step (convex steps, see alg2); the initial state is
-    # settled by outer updates of the held pressure until the force changes by < tolerance
-    solver.lag_pressure = True
-    dt = min(f.time_step, scene.drag.distance / d / MIN_STEPS)
-    state["py"] = mat.phi0 * np.maximum(-prob.zq, 0.0) * 2.0
-    F_prev = None
-    outer0 = 0
-    for outer0 in range(1, f.initial_outer + 1):
-        state, info0 = solver.solve(phi, state, dt=dt, phi_law=filt(phi))
-        if not info0["converged"]:
-            break
-        if F_prev is not None and abs(info0["F_x"] - F_prev) < f.tolerance * abs(info0["F_x"]):
-            break
-        F_prev = info0["F_x"]
+    M_start = float(np.sum(phi * tr.area))
     X = scene.drag.distance / d
     # at least MIN_STEPS steps over the drag (the common analysis needs a record, not two points)
     nsteps = max(int(np.ceil(X / f.time_step - 1e-9)), MIN_STEPS)
     dt = X / nsteps if nsteps == MIN_STEPS else f.time_step
+    out = Path(out_dir) if out_dir is not None else None
+    ck_path = out / CHECKPOINT if out is not None else None
+    ck = _read_checkpoint(ck_path, scene, dt) if f.resume and ck_path is not None and ck_path.exists() else None
+    # the march lags the yield pressure by one step (convex steps, see alg2)
+    solver.lag_pressure = True
+    if ck is None:
+        state = solver.initial_state()
+        # the initial state is settled by outer updates of the held pressure until the force changes by < tolerance
+        dt0 = min(f.time_step, scene.drag.distance / d / MIN_STEPS)
+        state["py"] = mat.phi0 * np.maximum(-prob.zq, 0.0) * 2.0
+        F_prev = None
+        outer0 = 0
+        for outer0 in range(1, f.initial_outer + 1):
+            state, info0 = solver.solve(phi, state, dt=dt0, phi_law=filt(phi))
+            if not info0["converged"]:
+                break
+            if F_prev is not None and abs(info0["F_x"] - F_prev) < f.tolerance * abs(info0["F_x"]):
+                break
+            F_prev = info0["F_x"]
     froude2 = v**2 / (g * d)
-    if f.inertia > 0:  # the march starts from the settled quasi-static state, as the plate starts moving
-        solver.set_inertia(f.inertia * froude2, dt, mat.phi0)
     if f.max_steps:
         nsteps = min(nsteps, f.max_steps)
-    out = Path(out_dir) if out_dir is not None else None
+    if ck is not None and ck[1]["n"] > nsteps:
+        raise InputError(f"fem.resume: the checkpoint {ck_path} holds step {ck[1]['n']} (plate travel "
+                         f"{ck[1]['n'] * dt:g} d), beyond this run's {nsteps} steps; allowed: a drag.distance (and "
+                         "fem.max_steps) that reach at least as far as the checkpoint")
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    writer = _Fields(prob, out, scene, moving=moving) if out is not None else None
+    writer = (_Fields(prob, out, scene, moving=moving, resume=ck[1]["fields"] if ck is not None else None)
+              if out is not None else None)
     T, Xp, FX, FZ, TH, ETA = [], [], [], [], [], []
     iters, t_solve, t_point, t_trans, nsub_tot, n_fluidity = [], 0.0, 0.0, 0.0, 0, 0
     V_out = M_out = M_in = 0.0
-    M_start = float(np.sum(phi * tr.area))
+    next_out = 0.0
+    n_ck = -1  # the recorded step the checkpoint holds (its transport is still to be done)
+    cost_before = (0.0, 0.0)  # CPU and wall seconds of the run's earlier parts (resumed runs)
+    if ck is not None:
+        arrs, c = ck
+        n_ck, outer0, phi = c["n"], c["initial_outer"], arrs["phi"]
+        state = {k[6:]: arrs[k] for k in arrs if k.startswith("state_")}
+        state.setdefault("g", None)
+        T, Xp, FX, FZ, TH, ETA = (list(arrs["record"][k]) for k in range(6))
+        iters = [int(i) for i in arrs["iterations"]]
+        t_solve, t_point, t_trans, nsub_tot, n_fluidity = (c[k] for k in ("t_solve", "t_point", "t_trans",
+                                                                           "transport_substeps", "n_fluidity"))
+        V_out, M_out, M_in, next_out = c["V_out"], c["M_out"], c["M_in"], c["next_out"]
+        cost_before = (c["cpu_seconds"], c["wall_seconds"])
+        if solver.fluidity is not None:
+            solver.fluidity.restore({k[9:]: arrs[k] for k in arrs if k.startswith("fluidity_")})
+        if moving:
+            top.h = arrs["surface_h"]
+            H_hist = [hh for hh in arrs["surface_h_history"]]
+            acc_tot = c["moving"]["accounting"]
+            t_remesh, nkin_tot, n_refactor = (c["moving"][k] for k in ("remesh_seconds", "kinematic_substeps",
+                                                                       "refactorisations"))
+            # the mesh and the operators of the surface the checkpointed step was solved on
+            prob = PlowProblem(h=f.mesh_h, wall_friction=plate.wall_friction, mesh=top.mesh(like=mesh0))
+            D = prob.disc
+            solver = make_solver(prob, factorised=solver.solver.fact)
+            solver.lag_pressure = True
+            if f.filter_length > 0:
+                filt = make_filter(prob.mesh)
+            if writer is not None:
+                writer.set_problem(prob)
+        if on_step is not None and hasattr(on_step, "restore"):
+            on_step.restore(c["on_step"])
+    if f.inertia > 0:  # the march starts from the settled quasi-static state, as the plate starts moving
+        solver.set_inertia(f.inertia * froude2, dt, mat.phi0)
+    next_ck = n_ck * dt + f.checkpoint_every if n_ck >= 0 else f.checkpoint_every
+
+    def checkpoint(n):
+        arrays = {"phi": phi, "record": np.array([T, Xp, FX, FZ, TH, ETA], dtype=float),
+                  "iterations": np.array(iters, dtype=np.int64),
+                  **{f"state_{k}": np.asarray(val) for k, val in state.items() if val is not None}}
+        if solver.fluidity is not None:
+            arrays.update({f"fluidity_{k}": a for k, a in solver.fluidity.checkpoint_state().items()})
+        info_ck = {"n": n, "dt": dt, "scene": _scene_key(scene), "initial_outer": outer0, "t_solve": t_solve,
+                   "t_point": t_point, "t_trans": t_trans, "transport_substeps": nsub_tot, "n_fluidity": n_fluidity,
+                   "V_out": V_out, "M_out": M_out, "M_in": M_in, "next_out": next_out,
+                   "cpu_seconds": cost_before[0] + time.process_time() - cpu0,
+                   "wall_seconds": cost_before[1] + time.perf_counter() - wall0,
+                   "fields": writer.checkpoint_state() if writer is not None else None,
+                   "on_step": on_step.checkpoint_state() if hasattr(on_step, "checkpoint_state") else None}
+        if moving:
+            arrays["surface_h"] = top.h
+            arrays["surface_h_history"] = np.array(H_hist)
+            info_ck["moving"] = {"accounting": acc_tot, "remesh_seconds": t_remesh, "kinematic_substeps": nkin_tot,
+                                 "refactorisations": n_refactor}
+        _write_checkpoint(ck_path, arrays, info_ck)
+
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=nsteps, desc="fem plow", unit="step")
-    next_out = 0.0
+        bar = tqdm(total=nsteps, initial=max(n_ck, 0), desc="fem plow", unit="step")
+    info = None
     try:
-        for n in range(nsteps + 1):
-            # the flow for the current packing (n = 0: the initial state at x = 0)
-            state, info = solver.solve(phi, state, dt=dt, phi_law=filt(phi))
-            iters.append(info["iterations"])
-            t_solve += info["t_solve"]
-            t_point += info["t_pointwise"]
-            n_fluidity += info["fluidity_newton"]
-            if not info["converged"] or not np.all(np.isfinite(state["u"])):
-                hist = "; ".join(f"it {h[0]}: res {h[1]:.2e}, dF {h[2]:.2e}" for h in info["history"][-6:])
-                if info.get("stalled_at") is not None:
+        for n in range(max(n_ck, 0), nsteps + 1):
+            if n != n_ck:  # (n == n_ck: resumed, step n solved and recorded, its transport next)
+                # the flow for the current packing (n = 0: the initial state at x = 0)
+                state, info = solver.solve(phi, state, dt=dt, phi_law=filt(phi))
+                iters.append(info["iterations"])
+                t_solve += info["t_solve"]
+                t_point += info["t_pointwise"]
+                n_fluidity += info["fluidity_newton"]
+                if not info["converged"] or not np.all(np.isfinite(state["u"])):
+                    hist = "; ".join(f"it {h[0]}: res {h[1]:.2e}, dF {h[2]:.2e}" for h in info["history"][-6:])
+                    if info.get("stalled_at") is not None:
+                        raise SimulationError(
+                            f"fem: step {n} (plate at x = {n * dt * d:.4g} m): ALG2's residual stalls at "
+                            f"{info['stalled_at']:.2e} (no {100 * alg2.STALL_DROP:g} % fall over {solver.stall_window} iterations, stopped at "
+                            f"{info['iterations']}), above the tolerance {f.tolerance:g}; last residuals: {hist}. A residual "
+                            "floor: on a softening band the iteration cycles (dense material localising below the mesh "
+                            "size), and none gets below its linear solves' accuracy; a fem.tolerance above "
+                            f"{info['stalled_at']:.1e} is what it reaches here"
+                            + ("" if f.anderson else ", or fem.anderson = 5 (Anderson acceleration) can take a cycling "
+                               "band below it (docs/fem.md)"))
                     raise SimulationError(
-                        f"fem: step {n} (plate at x = {n * dt * d:.4g} m): ALG2's residual stalls at "
-                        f"{info['stalled_at']:.2e} (no {100 * alg2.STALL_DROP:g} % fall over {solver.stall_window} iterations, stopped at "
-                        f"{info['iterations']}), above the tolerance {f.tolerance:g}; last residuals: {hist}. A residual "
-                        "floor: on a softening band the iteration cycles (dense material localising below the mesh "
-                        "size), and none gets below its linear solves' accuracy; a fem.tolerance above "
-                        f"{info['stalled_at']:.1e} is what it reaches here"
-                        + ("" if f.anderson else ", or fem.anderson = 5 (Anderson acceleration) can take a cycling "
-                           "band below it (docs/fem.md)"))
-                raise SimulationError(
-                    f"fem: step {n} (plate at x = {n * dt * d:.4g} m) did not converge in {info['iterations']} "
-                    f"ALG2 iterations (tolerance {f.tolerance:g}); last residuals: {hist}. Likely cause: "
-                    "softening without a length scale (dense material localising below the mesh size) or "
-                    "a mesh too coarse for the band; try a larger fem.tolerance, more fem.max_iterations, "
-                    "a smaller fem.time_step or a finer fem.mesh_h")
-            t_n = n * dt
-            theta, x_half, speed = band_geometry(prob, state["u"], f.band_threshold)
-            T.append(t_n)
-            Xp.append(t_n)
-            FX.append(info["F_x"])
-            FZ.append(info["F_z"])
-            TH.append(theta)
-            ETA.append(t_n + x_half)
-            if on_step is not None:
-                on_step(Step(n, t_n, prob, state, info, theta, phi, solver))
-            if writer is not None and t_n >= next_out - 1e-9:
-                writer.write(t_n, state, phi, speed, law, solver)
-                next_out += f.output_interval
-            if writer is not None:
-                writer.strip(t_n, speed)
+                        f"fem: step {n} (plate at x = {n * dt * d:.4g} m) did not converge in {info['iterations']} "
+                        f"ALG2 iterations (tolerance {f.tolerance:g}); last residuals: {hist}. Likely cause: "
+                        "softening without a length scale (dense material localising below the mesh size) or "
+                        "a mesh too coarse for the band; try a larger fem.tolerance, more fem.max_iterations, "
+                        "a smaller fem.time_step or a finer fem.mesh_h")
+                t_n = n * dt
+                theta, x_half, speed = band_geometry(prob, state["u"], f.band_threshold)
+                T.append(t_n)
+                Xp.append(t_n)
+                FX.append(info["F_x"])
+                FZ.append(info["F_z"])
+                TH.append(theta)
+                ETA.append(t_n + x_half)
+                if on_step is not None:
+                    on_step(Step(n, t_n, prob, state, info, theta, phi, solver))
+                if writer is not None and t_n >= next_out - 1e-9:
+                    writer.write(t_n, state, phi, speed, law, solver)
+                    next_out += f.output_interval
+                if writer is not None:
+                    writer.strip(t_n, speed)
+                if ck_path is not None and f.checkpoint_every > 0 and (n == nsteps or n * dt >= next_ck - 1e-9):
+                    checkpoint(n)
+                    next_ck = n * dt + f.checkpoint_every
             if n == nsteps:
                 break
             t0 = time.perf_counter()
@@ -316,7 +394,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                 t_remesh += time.perf_counter() - t0
             if bar is not None:
                 bar.update(1)
-                bar.set_postfix(F=f"{info['F_x']:.3f}", it=info["iterations"])
+                if info is not None:
+                    bar.set_postfix(F=f"{info['F_x']:.3f}", it=info["iterations"])
     finally:
         if bar is not None:
             bar.close()
@@ -360,7 +439,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         model="fem", scene=scene, t=np.array(T) * d / v, x=np.array(Xp) * d,
         F_x=np.array(FX) * Fscale, F_z=np.array(FZ) * Fscale, theta_deg=np.array(TH),
         eta_m=np.array(ETA) * d, delta_A_over_AP=float(dA_AP),
-        cost={"cpu_seconds": time.process_time() - cpu0, "wall_seconds": time.perf_counter() - wall0,
+        cost={"cpu_seconds": cost_before[0] + time.process_time() - cpu0,
+              "wall_seconds": cost_before[1] + time.perf_counter() - wall0,
               "steps": len(T), "newton_iterations": int(np.sum(iters)), "nonlinear_iterations": int(np.sum(iters)),
               "nonlinear_method": "alg2", "rheology": f.rheology, "fluidity_newton_iterations": n_fluidity,
               "dofs": int(D.nu + D.np_), "elements": int(D.nel),
@@ -376,6 +456,45 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         files=files,
     )
     return res
+
+
+def _scene_key(scene) -> str:
+    """The scene as run, without what may change between a run and its resumption (how far it goes, the
+    checkpoint settings, the title)."""
+    d = scene.to_dict()
+    for k in ("resume", "checkpoint_every", "max_steps"):
+        d["fem"].pop(k, None)
+    d["drag"].pop("distance", None)
+    d.pop("title", None)
+    return json.dumps(d, sort_keys=True, default=str)
+
+
+def _write_checkpoint(path, arrays, info):
+    """``arrays`` and the JSON ``info`` into ``path``, atomically (a kill while writing leaves the last one)."""
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as fh:
+        np.savez(fh, _info=np.array(json.dumps(info)), **arrays)
+    os.replace(tmp, path)
+
+
+def _read_checkpoint(path, scene, dt):
+    """(arrays, info) of the checkpoint at ``path``, refused (exit 2) where another scene or time step wrote it."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files if k != "_info"}
+            info = json.loads(str(z["_info"]))
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError(f"fem.resume: {path} is not a readable FEM checkpoint ({exc}); allowed: the "
+                         f"{CHECKPOINT} a run of this scene wrote (or delete it to start afresh)") from None
+    if info["scene"] != _scene_key(scene):
+        raise InputError(f"fem.resume: the checkpoint {path} was written by a different scene; allowed: resume "
+                         "the scene that wrote it, with only drag.distance, fem.max_steps and the checkpoint "
+                         "settings changed (or delete the checkpoint)")
+    if info["dt"] != dt:
+        raise InputError(f"fem.resume: the checkpoint {path} was written with the time step {info['dt']:g} d/v, "
+                         f"this run's is {dt:g}; allowed: the same fem.time_step (a drag.distance that keeps "
+                         "at least 16 steps at it)")
+    return arrays, info
 
 
 def _checked_factorisation(solver, step):
@@ -402,9 +521,14 @@ def _moving_step(top, ale, top_f, prob, u, Fl, phi, dt, phi_in, cfl):
 
 class _Fields:
     """XDMF time series (meshio) of u, p, phi, gamma_dot, mu_eff, I (nonlocal law: also the fluidity g and its
-    stress ratio); PNG snapshots; the space-time strip."""
+    stress ratio); PNG snapshots; the space-time strip.
 
-    def __init__(self, prob, out, scene, moving=False):
+    The XDMF's XML is rewritten after every output (meshio writes it only when the series is closed), so that
+    the fields of a run that is killed stay readable in ParaView. ``resume``: the :meth:`checkpoint_state` of
+    a checkpoint; the series that run wrote is read back up to the checkpoint's last output and written
+    anew, and the snapshots and the strip continue from there."""
+
+    def __init__(self, prob, out, scene, moving=False, resume=None):
         import meshio
 
         self.prob, self.out, self.scene = prob, out, scene
@@ -417,12 +541,25 @@ class _Fields:
         self.path = out / "fem_fields.xdmf"
         import contextlib
 
+        earlier = []
+        if resume is not None:
+            if resume["outputs"]:
+                with meshio.xdmf.TimeSeriesReader(str(self.path)) as rd:
+                    rd.read_points_cells()
+                    earlier = [rd.read_data(k) for k in range(resume["outputs"])]
+
         self.writer = meshio.xdmf.TimeSeriesWriter(str(self.path.resolve()))
         with contextlib.chdir(out):  # meshio opens its .h5 relative to the working directory
             self.writer.__enter__()
         self.writer.write_points_cells(self.points, self.cells)
-        self.pngs = []
-        self.strip_t, self.strip_v = [], []
+        self.outputs = 0
+        for t, pdata, cdata in earlier:
+            self.writer.write_data(t, point_data=pdata, cell_data=cdata)
+            self.outputs += 1
+        self._flush()
+        self.pngs = [out / f"fem_snapshot_{k:03d}.png" for k in range(resume["pngs"] if resume else 0)]
+        self.strip_t = list(resume["strip_t"]) if resume else []
+        self.strip_v = [np.array(row) for row in resume["strip_v"]] if resume else []
         sel = np.abs(prob.zc + 0.5) < max(prob.h, 0.025)
         self.strip_sel = np.flatnonzero(sel)
         self.strip_x = prob.xc[self.strip_sel]
@@ -452,7 +589,20 @@ class _Fields:
         if self.moving:
             pdata["mesh_dz"] = (prob.mesh.p[1] - self.z_ref) * self.d
         self.writer.write_data(t * self.d / v, point_data=pdata, cell_data=cd)
+        self.outputs += 1
+        self._flush()
         self._png(t, phi, speed)
+
+    def _flush(self):
+        from meshio.xdmf.time_series import write_xml
+
+        write_xml(self.writer.filename, self.writer.xdmf_file)
+        self.writer.h5_file.flush()
+
+    def checkpoint_state(self):
+        """What a resumed run needs to continue the fields: outputs and snapshots so far, the strip."""
+        return {"outputs": self.outputs, "pngs": len(self.pngs), "strip_t": list(self.strip_t),
+                "strip_v": [row.tolist() for row in self.strip_v]}
 
     def set_problem(self, prob):
         """The moved mesh (moving top): snapshots use its nodes; the strip keeps its elements."""

@@ -87,6 +87,12 @@ SETTINGS: dict[str, Field] = {
                              "(docs/localisation.md)", low=0.0, high=80.0),
     "seed_band_width": Field(float, 0.25, "d", "width, normal to the band, of the seeded band (seed_band_angle)",
                              low=0.0, low_open=True, high=1.0),
+    "checkpoint_every": Field(float, 0.0, "d", "with an output folder: write fem_checkpoint.npz there after a step every "
+                              "this much plate travel and after the last step (0: none); a run killed between them loses only "
+                              "the steps since the last one", low=0.0),
+    "resume": Field(bool, False, "", "continue from the fem_checkpoint.npz in the output folder when there is one: the "
+                    "record is that of the uninterrupted run, bit for bit; with a longer drag.distance a finished run "
+                    "is extended"),
     "max_steps": Field(int, 0, "", "stop after this many steps (0 = whole drag distance); for quick runs",
                        low=0),
 }
