@@ -318,23 +318,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                 t_point += info["t_pointwise"]
                 n_fluidity += info["fluidity_newton"]
                 if not info["converged"] or not np.all(np.isfinite(state["u"])):
-                    hist = "; ".join(f"it {h[0]}: res {h[1]:.2e}, dF {h[2]:.2e}" for h in info["history"][-6:])
-                    if info.get("stalled_at") is not None:
-                        raise SimulationError(
-                            f"fem: step {n} (plate at x = {n * dt * d:.4g} m): ALG2's residual stalls at "
-                            f"{info['stalled_at']:.2e} (no {100 * alg2.STALL_DROP:g} % fall over {solver.stall_window} iterations, stopped at "
-                            f"{info['iterations']}), above the tolerance {f.tolerance:g}; last residuals: {hist}. A residual "
-                            "floor: on a softening band the iteration cycles (dense material localising below the mesh "
-                            "size), and none gets below its linear solves' accuracy; a fem.tolerance above "
-                            f"{info['stalled_at']:.1e} is what it reaches here"
-                            + ("" if f.anderson else ", or fem.anderson = 5 (Anderson acceleration) can take a cycling "
-                               "band below it (docs/fem.md)"))
-                    raise SimulationError(
-                        f"fem: step {n} (plate at x = {n * dt * d:.4g} m) did not converge in {info['iterations']} "
-                        f"ALG2 iterations (tolerance {f.tolerance:g}); last residuals: {hist}. Likely cause: "
-                        "softening without a length scale (dense material localising below the mesh size) or "
-                        "a mesh too coarse for the band; try a larger fem.tolerance, more fem.max_iterations, "
-                        "a smaller fem.time_step or a finer fem.mesh_h")
+                    raise _unconverged(n, n * dt * d, info, f, solver.stall_window)
                 t_n = n * dt
                 theta, x_half, speed = band_geometry(prob, state["u"], f.band_threshold)
                 T.append(t_n)
@@ -456,6 +440,28 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         files=files,
     )
     return res
+
+
+def _unconverged(n, x_m, info, f, stall_window):
+    """The error of a step ``n`` (the plate at ``x_m`` metres) that ALG2 did not converge: a stalled residual
+    (its floor, and what reaches below it) or the iteration limit (the likely causes)."""
+    hist = "; ".join(f"it {h[0]}: res {h[1]:.2e}, dF {h[2]:.2e}" for h in info["history"][-6:])
+    if info.get("stalled_at") is not None:
+        return SimulationError(
+            f"fem: step {n} (plate at x = {x_m:.4g} m): ALG2's residual stalls at "
+            f"{info['stalled_at']:.2e} (no {100 * alg2.STALL_DROP:g} % fall over {stall_window} iterations, stopped at "
+            f"{info['iterations']}), above the tolerance {f.tolerance:g}; last residuals: {hist}. A residual "
+            "floor: on a softening band the iteration cycles (dense material localising below the mesh "
+            "size), and none gets below its linear solves' accuracy; a fem.tolerance above "
+            f"{info['stalled_at']:.1e} is what it reaches here"
+            + ("" if f.anderson else ", or fem.anderson = 5 (Anderson acceleration) can take a cycling "
+               "band below it (docs/fem.md)"))
+    return SimulationError(
+        f"fem: step {n} (plate at x = {x_m:.4g} m) did not converge in {info['iterations']} "
+        f"ALG2 iterations (tolerance {f.tolerance:g}); last residuals: {hist}. Likely cause: "
+        "softening without a length scale (dense material localising below the mesh size) or "
+        "a mesh too coarse for the band; try a larger fem.tolerance, more fem.max_iterations, "
+        "a smaller fem.time_step or a finer fem.mesh_h")
 
 
 def _scene_key(scene) -> str:
