@@ -240,8 +240,11 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                          "fem.max_steps) that reach at least as far as the checkpoint")
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    writer = (_Fields(prob, out, scene, moving=moving, resume=ck[1]["fields"] if ck is not None else None)
-              if out is not None else None)
+    writer = None
+    if out is not None:
+        resume = None if ck is None else {**ck[1]["fields"], **{k[7:]: a for k, a in ck[0].items()
+                                                                 if k.startswith("fields_")}}
+        writer = _Fields(prob, out, scene, moving=moving, resume=resume)
     T, Xp, FX, FZ, TH, ETA = [], [], [], [], [], []
     iters, t_solve, t_point, t_trans, nsub_tot, n_fluidity = [], 0.0, 0.0, 0.0, 0, 0
     V_out = M_out = M_in = 0.0
@@ -293,8 +296,11 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                    "V_out": V_out, "M_out": M_out, "M_in": M_in, "next_out": next_out,
                    "cpu_seconds": cost_before[0] + time.process_time() - cpu0,
                    "wall_seconds": cost_before[1] + time.perf_counter() - wall0,
-                   "fields": writer.checkpoint_state() if writer is not None else None,
+                   "fields": None,
                    "on_step": on_step.checkpoint_state() if hasattr(on_step, "checkpoint_state") else None}
+        if writer is not None:
+            info_ck["fields"], strip = writer.checkpoint_state()
+            arrays.update({f"fields_{k}": a for k, a in strip.items()})
         if moving:
             arrays["surface_h"] = top.h
             arrays["surface_h_history"] = np.array(H_hist)
@@ -479,7 +485,7 @@ def _write_checkpoint(path, arrays, info):
     """``arrays`` and the JSON ``info`` into ``path``, atomically (a kill while writing leaves the last one)."""
     tmp = path.with_name(path.name + ".part")
     with open(tmp, "wb") as fh:
-        np.savez(fh, _info=np.array(json.dumps(info)), **arrays)
+        np.savez(fh, _info=np.frombuffer(json.dumps(info).encode(), dtype=np.uint8), **arrays)
     os.replace(tmp, path)
 
 
@@ -488,7 +494,7 @@ def _read_checkpoint(path, scene, dt):
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files if k != "_info"}
-            info = json.loads(str(z["_info"]))
+            info = json.loads(z["_info"].tobytes().decode())
     except (OSError, ValueError, KeyError) as exc:
         raise InputError(f"fem.resume: {path} is not a readable FEM checkpoint ({exc}); allowed: the "
                          f"{CHECKPOINT} a run of this scene wrote (or delete it to start afresh)") from None
@@ -565,7 +571,7 @@ class _Fields:
         self._flush()
         self.pngs = [out / f"fem_snapshot_{k:03d}.png" for k in range(resume["pngs"] if resume else 0)]
         self.strip_t = list(resume["strip_t"]) if resume else []
-        self.strip_v = [np.array(row) for row in resume["strip_v"]] if resume else []
+        self.strip_v = list(resume["strip_v"]) if resume else []
         sel = np.abs(prob.zc + 0.5) < max(prob.h, 0.025)
         self.strip_sel = np.flatnonzero(sel)
         self.strip_x = prob.xc[self.strip_sel]
@@ -606,9 +612,11 @@ class _Fields:
         self.writer.h5_file.flush()
 
     def checkpoint_state(self):
-        """What a resumed run needs to continue the fields: outputs and snapshots so far, the strip."""
-        return {"outputs": self.outputs, "pngs": len(self.pngs), "strip_t": list(self.strip_t),
-                "strip_v": [row.tolist() for row in self.strip_v]}
+        """What a resumed run needs to continue the fields: the outputs and snapshots so far (counts), and the
+        strip (arrays: plate travel, and the speeds along the strip per step)."""
+        strip = {"strip_t": np.array(self.strip_t, dtype=float),
+                 "strip_v": np.array(self.strip_v, dtype=float).reshape(len(self.strip_v), self.strip_sel.size)}
+        return {"outputs": self.outputs, "pngs": len(self.pngs)}, strip
 
     def set_problem(self, prob):
         """The moved mesh (moving top): snapshots use its nodes; the strip keeps its elements."""
