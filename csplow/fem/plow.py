@@ -266,7 +266,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
             solver.fluidity.restore({k[9:]: arrs[k] for k in arrs if k.startswith("fluidity_")})
         if moving:
             top.h = arrs["surface_h"]
-            H_hist = [hh for hh in arrs["surface_h_history"]]
+            H_hist = list(arrs["surface_h_history"])
             acc_tot = c["moving"]["accounting"]
             t_remesh, nkin_tot, n_refactor = (c["moving"][k] for k in ("remesh_seconds", "kinematic_substeps",
                                                                        "refactorisations"))
