@@ -37,6 +37,7 @@ from .engine import MOBILE, REMOVED, load_checkpoint, save_checkpoint
 
 CHECKPOINT = "dem_checkpoint.npz"
 BED = "dem_bed.npz"
+SNAPSHOTS = "dem_snapshots"
 
 
 def _params(scene):
@@ -92,6 +93,34 @@ def prepare_bed(scene, out_dir=None, progress=False):
                                progress=progress)
     info["prep_friction"] = mu_prep
     return sysm, info
+
+
+def _write_snapshot(folder: Path, sample: int, sysm, gu) -> None:
+    """The grains at ``sample`` (positions, velocities, radii, the plate's front; grain units), written
+    at once and atomically, so that a run killed later keeps every snapshot taken before the kill and a
+    resumed run rewrites the later ones exactly. Grains in the bed's construction order (they are
+    re-sorted in memory as the bed mixes)."""
+    mob = np.flatnonzero(sysm.kind != REMOVED)
+    mob = mob[np.argsort(sysm.ids[mob])]
+    path = folder / f"{sample:07d}.npz"
+    tmp = folder / f".{sample:07d}.tmp.npz"
+    np.savez_compressed(tmp, sample=sample, step=sysm.step, x_plate=sysm.plate[2], ids=sysm.ids[mob],
+                        x=sysm.x[mob], y=sysm.y[mob], vx=sysm.vx[mob], vy=sysm.vy[mob], r=sysm.rad[mob],
+                        d_g_m=gu.d)
+    tmp.replace(path)
+
+
+def _collect_snapshots(out: Path, n_samples: int, snap_every: int) -> Path:
+    """``dem_snapshots.npz``: the run's snapshot files gathered as ``s<i>_<name>`` arrays, in order."""
+    parts = {}
+    for i, sample in enumerate(range(snap_every, n_samples + 1, snap_every)):
+        with np.load(out / SNAPSHOTS / f"{sample:07d}.npz") as f:
+            parts.update({f"s{i}_{name}": f[name] for name in f.files})
+    path = out / "dem_snapshots.npz"
+    tmp = out / ".dem_snapshots.tmp.npz"
+    np.savez_compressed(tmp, **parts)
+    tmp.replace(path)
+    return path
 
 
 def _scene_key(scene) -> str:
@@ -184,9 +213,9 @@ def run(scene, out_dir=None, progress=False, _abort_after_samples=None) -> RunRe
     y_half = surface - 0.5 * g["d_p"]
     fscale = gu.force_per_width * scene.plate.width
     snap_every = 0
-    if dem.snapshot_every > 0:
+    if dem.snapshot_every > 0 and out is not None:
         snap_every = max(1, int(round(dem.snapshot_every / (v * t_sample))))
-    snaps = []
+        (out / SNAPSHOTS).mkdir(exist_ok=True)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -216,12 +245,8 @@ def run(scene, out_dir=None, progress=False, _abort_after_samples=None) -> RunRe
         rec["eta"].append(eta - x_front0)
         rec["theta"].append(measure.band_angle(sysm.x, sysm.y, sysm.vx, sysm.vy, sysm.kind, xf, surface,
                                                g["d_p"], v, dem.flow_threshold))
-        if snap_every and (k + 1) % snap_every == 0 and out is not None:
-            # in the bed's construction order (grains are re-sorted in memory as the bed mixes)
-            mob = np.flatnonzero(sysm.kind != REMOVED)
-            mob = mob[np.argsort(sysm.ids[mob])]
-            snaps.append((sysm.step, sysm.x[mob].copy(), sysm.y[mob].copy(), sysm.vx[mob].copy(),
-                          sysm.vy[mob].copy(), sysm.rad[mob].copy()))
+        if snap_every and (k + 1) % snap_every == 0:
+            _write_snapshot(out / SNAPSHOTS, k + 1, sysm, gu)
         if bar is not None:
             bar.update(1)
         done = k + 1
@@ -248,11 +273,8 @@ def run(scene, out_dir=None, progress=False, _abort_after_samples=None) -> RunRe
         np.savez(out / "dem_profiles.npz", x=np.arange(0.5, g["width"], 1.0)[: len(h_after)] * gu.d,
                  h_before=np.array(info["h_before"]) * gu.d, h_after=h_after * gu.d)
         files.append(str(out / "dem_profiles.npz"))
-        if snaps:
-            np.savez_compressed(out / "dem_snapshots.npz",
-                                **{f"s{i}_{name}": arr for i, s in enumerate(snaps)
-                                   for name, arr in zip(("step", "x", "y", "vx", "vy", "r"), s)})
-            files.append(str(out / "dem_snapshots.npz"))
+        if snap_every:
+            files.append(str(_collect_snapshots(out, n_samples, snap_every)))
         save_checkpoint(out / "dem_final.npz", sysm, info=json.dumps(info))
         files.append(str(out / "dem_final.npz"))
     cpu = cpu_before + time.process_time() - cpu0

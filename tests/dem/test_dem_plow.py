@@ -46,8 +46,9 @@ def test_run_fills_the_contract_in_si_units(tmp_path):
 
 
 def test_killed_then_resumed_run_gives_a_bit_identical_force_record(tmp_path):
-    """A run stopped after 15 samples (checkpoint every 5) and resumed reproduces the uninterrupted record exactly."""
-    s = tiny(**{"dem.checkpoint_every": 5 / 2000.0, "dem.resume": True})
+    """A run stopped after 17 samples (checkpoint every 5) and resumed reproduces the uninterrupted record
+    exactly, its grain snapshots (every 5 samples: three taken before the kill) included."""
+    s = tiny(**{"dem.checkpoint_every": 5 / 2000.0, "dem.resume": True, "dem.snapshot_every": 0.25})
     full = dem_run(s, out_dir=tmp_path / "full")
     from csplow.dem.plow import run as plow_run
 
@@ -65,6 +66,17 @@ def test_killed_then_resumed_run_gives_a_bit_identical_force_record(tmp_path):
         assert not np.array_equal(a["ids"], ids_at_resume)
         for k in ("ids", "P", "kind", "nj", "hist", "whist"):
             assert np.array_equal(a[k], b[k]), k
+    with np.load(tmp_path / "full" / "dem_snapshots.npz") as a, np.load(tmp_path / "cut" / "dem_snapshots.npz") as b:
+        assert sorted(a.files) == sorted(b.files) and "s3_vx" in a.files
+        samples = [int(a[f"s{i}_sample"]) for i in range(sum(k.endswith("_sample") for k in a.files))]
+        assert samples == list(range(5, len(full.t) + 1, 5))
+        for k in a.files:
+            assert np.array_equal(a[k], b[k]), k
+        # the plate's front in the snapshot is where the plate has been driven to: x_front0 + v t
+        v_gu = s.plate.speed / math.sqrt(9.81 * DG)
+        t_gu = full.t[samples[-1] - 1] / math.sqrt(DG / 9.81)
+        x0 = a["s0_x_plate"] - v_gu * full.t[4] / math.sqrt(DG / 9.81)
+        assert float(a[f"s{len(samples) - 1}_x_plate"]) == pytest.approx(float(x0) + v_gu * t_gu, rel=1e-9)
 
 
 def test_bed_is_deterministic_for_a_seed_and_changes_with_it():
