@@ -1,0 +1,317 @@
+"""Does the DEM, at a plate deep enough for the shear-band cycle, show the paper's transition at φc?
+
+    NUMBA_NUM_THREADS=1 python validation/dem_band_cycle.py [--quick] [--workers 2] [--out runs/dem-band-cycle]
+    python validation/dem_band_cycle.py --collect      # tabulate what the runs have reached so far
+
+The shipped DEM plow (16 grains deep) resolves the mean force, σ_F and the sign of ΔA/A_P, but its ΔL
+is grain-scale (docs/dem.md "Sweep over φ0"): at that depth grain-scale stick-slip swamps the band cycle.
+DESIGN §4 names what the cycle needs: a plate 32–40 grains deep, a bed twice as deep, v ≤ 0.1–0.2 √(g d_g)
+and a drag of 8–10 plate depths. This study runs the DEM at the smallest of those sizes: a plate 32
+grains deep (8.2 mm), a bed 2 d deep, v = 0.2 √(g d_g), dragged 6 d, one bed settled with friction 0
+(dense, φ0 − φc ≈ +0.03) and one settled with friction 1 (loose, ≈ −0.01); the contact law and the
+spill rule are the shipped scene's. Each run checkpoints into --out every 0.25 s of simulated time and
+saves the grains every 4 d_g of travel, so a killed study continues where it stopped (the same command).
+
+What is measured, beyond the common summary (csplow.analysis.summarize):
+- the force smoothed over 0.1 d of travel (a running mean: grain-scale rattling averages out, a band
+  cycle of period ~d does not), its σ and its ΔL between positive crossings;
+- the dominant period: the first maximum of the autocorrelation of the smoothed F_D after its first
+  zero, with its height (a periodic record gives a peak near 1, a random one near 0);
+- the flow front η at half depth (the outermost grain moving faster than 0.1 v): its distance ahead of
+  the plate, and the stationary fraction of η (the paper's Fig. 4: above φc the front stays put while
+  the plate comes up to it, below φc it moves with the plate);
+- from the snapshots, the grains' speed field at the largest force and just after the largest drop.
+
+``--quick``: a plate 8 grains deep dragged 1.5 d, both beds (about a minute per run; CI).
+
+Writes docs/figures/dem_band_cycle{_quick}.json, .md and .png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+FIG = REPO / "docs" / "figures"
+
+DG = 256e-6               # m, the shipped grain
+FRICTIONS = (0.0, 1.0)    # settling frictions: dense and loose beds
+SMOOTH_D = 0.1            # running-mean window of the smoothed force, in plate depths
+
+
+def scene_for(prep_friction: float, quick: bool):
+    """The shipped dem-plow scene with a plate 32 grains deep (8 in --quick), sized as DESIGN §4 asks."""
+    from csplow.scene import load_scene
+
+    n = 8 if quick else 32
+    d = n * DG
+    changes = {
+        "plate.depth": d, "plate.speed": 0.2 * math.sqrt(9.81 * DG),
+        "drag.distance": (1.5 if quick else 6.0) * d, "bed.length": 0.2, "bed.depth": 2 * d,
+        "bed.spill_height": d / 4, "dem.bed_behind": 0.5, "dem.bed_ahead": 2.5,
+        "dem.prep": "friction", "dem.prep_friction": prep_friction,
+        "dem.checkpoint_every": 0.05 if quick else 0.25, "dem.resume": True,
+        "dem.snapshot_every": 1.0 if quick else 4.0,
+    }
+    return load_scene("dem-plow").with_values(changes)
+
+
+def folder_for(out: Path, prep_friction: float) -> Path:
+    return Path(out) / f"mu{prep_friction:g}"
+
+
+def run_one(job):
+    prep_friction, quick, out = job
+    from csplow import analysis
+    from csplow.dem import run
+
+    scene = scene_for(prep_friction, quick)
+    folder = folder_for(out, prep_friction)
+    r = run(scene, out_dir=folder)
+    summary = analysis.summarize(r)
+    np.savez(folder / "record.npz", t=r.t, x=r.x, F_x=r.F_x, F_z=r.F_z, eta_m=r.eta_m,
+             theta_deg=np.full(len(r.t), np.nan) if r.theta_deg is None else r.theta_deg)
+    (folder / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
+    return str(folder)
+
+
+# -- measurements -----------------------------------------------------------------------------------
+
+def running_mean(x, F, window):
+    """F averaged over ``window`` of plate travel centred on each sample (shorter at the ends)."""
+    c = np.concatenate([[0.0], np.cumsum(F)])
+    lo = np.searchsorted(x, x - window / 2, side="left")
+    hi = np.searchsorted(x, x + window / 2, side="right")
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def dominant_period(x, F_D):
+    """(period, peak height) of the autocorrelation of F_D − mean after its first zero; (None, None)
+    when it has no zero or no maximum within the record's first half."""
+    f = F_D - F_D.mean()
+    n = len(f)
+    if n < 16 or not np.any(f):
+        return None, None
+    spec = np.fft.rfft(f, 2 * n)
+    ac = np.fft.irfft(spec * np.conj(spec))[: n // 2]
+    ac /= ac[0]
+    zero = np.flatnonzero(ac <= 0)
+    if zero.size == 0:
+        return None, None
+    k = zero[0] + int(np.argmax(ac[zero[0]:]))
+    if k >= n // 2 - 1 or ac[k] <= 0:
+        return None, None
+    return float(k * np.median(np.diff(x))), float(ac[k])
+
+
+def measure(rec: dict, scene, phi0: float, phi_c: float) -> dict:
+    from csplow import analysis
+
+    d = scene.plate.depth
+    x, F = rec["x"], rec["F_x"]
+    scale = phi0 * scene.material.grain_density * scene.bed.gravity * scene.plate.width * d**2
+    F_D = analysis.drag_force(x, F)
+    F_s = running_mean(x, F_D, SMOOTH_D * d)
+    dL, n_cross = analysis.oscillation_length(x, F_D)
+    dL_s, n_cross_s = analysis.oscillation_length(x, F_s)
+    period, peak = dominant_period(x, F_s)
+    ahead = rec["eta_m"] - x
+    t = rec["t"]
+    stationary = analysis.stationary_fraction(t, running_mean(x, rec["eta_m"], SMOOTH_D * d),
+                                              scene.plate.speed)
+    half = x >= x[0] + 0.5 * (x[-1] - x[0])
+    return {
+        "phi0": phi0, "phi0_minus_phi_c": phi0 - phi_c, "travel_over_d": float((x[-1] - x[0]) / d),
+        "mean_F_over_rho_g_W_d2": float(F_D.mean() / scale),
+        "sigma_F_over_rho_g_W_d2": analysis.sigma_F(F_D) / scale,
+        "sigma_F_smoothed_over_rho_g_W_d2": analysis.sigma_F(F_s) / scale,
+        "delta_L_over_d": None if dL is None else dL / d, "n_crossings": n_cross,
+        "delta_L_smoothed_over_d": None if dL_s is None else dL_s / d, "n_crossings_smoothed": n_cross_s,
+        "autocorrelation_period_over_d": None if period is None else period / d,
+        "autocorrelation_peak": peak,
+        "front_ahead_over_d_mean": float(np.mean(ahead[half]) / d),
+        "front_ahead_over_d_range": [float(np.min(ahead[half]) / d), float(np.max(ahead[half]) / d)],
+        "stationary_fraction_smoothed": stationary,
+    }
+
+
+def load_partial(folder: Path):
+    """The record of a run that has not finished, from its last checkpoint (None without one)."""
+    ck = folder / "dem_checkpoint.npz"
+    if not ck.exists():
+        return None
+    with np.load(ck) as f:
+        t = np.array(f["extra__t"], float)
+        if t.size < 16:
+            return None
+        info = json.loads(str(f["extra__info"]))
+        return {"t": t, "Fx": np.array(f["extra__Fx"]), "eta": np.array(f["extra__eta"]), "phi0": info["phi0"]}
+
+
+def collect(out: Path, quick: bool, frictions) -> list[dict]:
+    """One row per bed: the finished run's record, or the partial one in its checkpoint."""
+    from csplow.dem.units import GrainUnits
+
+    rows = []
+    for mu in frictions:
+        scene = scene_for(mu, quick)
+        folder = folder_for(out, mu)
+        phi_c = scene.material.phi_c
+        if (folder / "summary.json").exists():
+            summary = json.loads((folder / "summary.json").read_text())
+            with np.load(folder / "record.npz") as f:
+                rec = {k: f[k] for k in f.files}
+            phi0, finished, cpu = summary["phi0"], True, summary["cpu_seconds"]
+        else:
+            part = load_partial(folder)
+            if part is None:
+                continue
+            gu = GrainUnits(scene.material.grain_diameter, scene.material.grain_density, scene.bed.gravity)
+            fscale = gu.force_per_width * scene.plate.width
+            t = part["t"] * gu.time
+            rec = {"t": t, "x": scene.plate.speed * t, "F_x": part["Fx"] * fscale, "eta_m": part["eta"] * gu.d}
+            phi0, finished, cpu = part["phi0"], False, None
+            summary = None
+        row = {"prep_friction": mu, "finished": finished, "cpu_seconds": cpu, "folder": str(folder)}
+        row.update(measure(rec, scene, phi0, phi_c))
+        if summary is not None:
+            row.update({"delta_A_over_AP": summary["delta_A_over_AP"],
+                        "stationary_fraction": summary["stationary_fraction"],
+                        "theta_mean_deg": summary["theta_mean_deg"],
+                        "theta_F_correlation": summary["theta_F_correlation"],
+                        "particles": summary["cost"].get("particles"),
+                        "particle_steps_per_s": summary["cost"].get("particle_steps_per_s")})
+        rows.append((row, rec, scene))
+    return rows
+
+
+# -- figure and table -------------------------------------------------------------------------------
+
+def speed_field(ax, folder: Path, sample: int, scene, title):
+    """The grains at the snapshot nearest ``sample``, coloured by speed over the plate's."""
+    from csplow.dem.units import GrainUnits
+
+    files = sorted((folder / "dem_snapshots").glob("*.npz"))
+    if not files:
+        ax.set_axis_off()
+        return
+    pick = min(files, key=lambda p: abs(int(p.stem) - sample))
+    gu = GrainUnits(scene.material.grain_diameter, scene.material.grain_density, scene.bed.gravity)
+    v = scene.plate.speed / math.sqrt(scene.bed.gravity * gu.d)
+    n = scene.plate.depth / gu.d
+    with np.load(pick) as f:
+        xp = float(f["x_plate"])
+        sel = (f["x"] > xp - 0.6 * n) & (f["x"] < xp + 2.2 * n) & (f["y"] > f["y"].max() - 1.6 * n)
+        speed = np.hypot(f["vx"][sel], f["vy"][sel]) / v
+        sc = ax.scatter((f["x"][sel] - xp) / n, f["y"][sel] / n, s=(f["r"][sel] * 72 / n) ** 2 * 2.2,
+                        c=np.clip(speed, 0, 1.2), cmap="viridis", vmin=0, vmax=1.2, linewidths=0)
+    ax.set_aspect("equal")
+    ax.set_xlabel("distance ahead of the plate's front / d")
+    ax.set_title(title, fontsize=9)
+    return sc
+
+
+def figure(rows, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(12, 7.5))
+    gs = fig.add_gridspec(3, 2, height_ratios=[1, 1, 1.1])
+    axF = fig.add_subplot(gs[0, :])
+    axE = fig.add_subplot(gs[1, :], sharex=axF)
+    colours = {0: "C3", 1: "C0"}
+    for i, (row, rec, scene) in enumerate(rows):
+        d = scene.plate.depth
+        scale = row["phi0"] * scene.material.grain_density * scene.bed.gravity * scene.plate.width * d**2
+        x = rec["x"] / d
+        from csplow import analysis
+
+        F_D = analysis.drag_force(rec["x"], rec["F_x"])
+        lab = f"φ0 − φc = {row['phi0_minus_phi_c']:+.3f}"
+        c = colours.get(i, f"C{i + 2}")
+        axF.plot(x, F_D / scale, color=c, lw=0.3, alpha=0.35)
+        axF.plot(x, running_mean(rec["x"], F_D, SMOOTH_D * d) / scale, color=c, lw=1.4, label=lab)
+        axE.plot(x, (rec["eta_m"] - rec["x"]) / d, color=c, lw=0.6, label=lab)
+    axF.set_ylabel(r"$F_D/\rho g W d^2$")
+    axF.legend(fontsize=8, loc="upper left")
+    axF.set_title(f"(a) drag force (thin: raw; thick: running mean over {SMOOTH_D} d)", fontsize=9)
+    axE.set_ylabel("flow front ahead of the plate / d")
+    axE.set_xlabel("plate travel x/d")
+    axE.set_title("(b) flow front η at half depth: a front fixed in the bed falls at slope −1", fontsize=9)
+    dense = max(rows, key=lambda r: r[0]["phi0"])
+    row, rec, scene = dense
+    n_per = len(rec["x"])
+    k_peak = int(np.argmax(running_mean(rec["x"], rec["F_x"], SMOOTH_D * scene.plate.depth)[n_per // 4:])) + n_per // 4
+    Fs = running_mean(rec["x"], rec["F_x"], SMOOTH_D * scene.plate.depth)
+    drop_end = k_peak + int(np.argmin(Fs[k_peak: min(n_per, k_peak + n_per // 10)]))
+    sc = None
+    for j, (k, what) in enumerate(((k_peak, "at the largest force"), (drop_end, "after the drop that follows"))):
+        ax = fig.add_subplot(gs[2, j])
+        sc = speed_field(ax, Path(row["folder"]), k + 1, scene,
+                         f"({'cd'[j]}) dense bed, {what}, x = {rec['x'][k] / scene.plate.depth:.2f} d: |v|/v_plate") or sc
+        if j == 0:
+            ax.set_ylabel("height / d")
+    if sc is not None:
+        fig.colorbar(sc, ax=fig.axes[-2:], shrink=0.8)
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+
+
+def table(rows) -> str:
+    def f(v, fmt):
+        return "—" if v is None else format(v, fmt)
+
+    lines = ["| φ0 − φc | travel/d | ⟨F⟩/ρgWd² | σ_F raw / smoothed | ΔL/d raw (crossings) | ΔL/d smoothed (crossings) "
+             "| autocorrelation period/d (peak) | front ahead/d, mean [min, max] | stationary η (smoothed) | ΔA/A_P |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for row, _, _ in sorted(rows, key=lambda r: r[0]["phi0"]):
+        lo, hi = row["front_ahead_over_d_range"]
+        lines.append(
+            f"| {row['phi0_minus_phi_c']:+.4f} | {row['travel_over_d']:.2f}{'' if row['finished'] else ' (running)'} "
+            f"| {row['mean_F_over_rho_g_W_d2']:.3f} | {row['sigma_F_over_rho_g_W_d2']:.3f} / "
+            f"{row['sigma_F_smoothed_over_rho_g_W_d2']:.3f} | {f(row['delta_L_over_d'], '.3f')} ({row['n_crossings']}) "
+            f"| {f(row['delta_L_smoothed_over_d'], '.2f')} ({row['n_crossings_smoothed']}) "
+            f"| {f(row['autocorrelation_period_over_d'], '.2f')} ({f(row['autocorrelation_peak'], '.2f')}) "
+            f"| {row['front_ahead_over_d_mean']:.2f} [{lo:.2f}, {hi:.2f}] | {f(row['stationary_fraction_smoothed'], '.2f')} "
+            f"| {f(row.get('delta_A_over_AP'), '+.3f')} |")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="plate 8 grains deep, 1.5 d of drag (CI)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=None, help="run folders (default runs/dem-band-cycle[-quick])")
+    ap.add_argument("--frictions", type=float, nargs="+", default=list(FRICTIONS), help="settling frictions")
+    ap.add_argument("--collect", action="store_true", help="only tabulate the runs in --out (finished or not)")
+    a = ap.parse_args(argv)
+    out = a.out or REPO / "runs" / ("dem-band-cycle-quick" if a.quick else "dem-band-cycle")
+    if not a.collect:
+        jobs = [(mu, a.quick, str(out)) for mu in a.frictions]
+        with ProcessPoolExecutor(max_workers=a.workers) as ex:
+            list(ex.map(run_one, jobs))
+    rows = collect(out, a.quick, a.frictions)
+    if not rows:
+        print(f"no runs in {out}", file=sys.stderr)
+        return 2
+    tag = "_quick" if a.quick else ""
+    doc = {"quick": a.quick, "smoothing_window_over_d": SMOOTH_D, "rows": [r for r, _, _ in rows]}
+    (FIG / f"dem_band_cycle{tag}.json").write_text(json.dumps(doc, indent=1, default=float))
+    (FIG / f"dem_band_cycle{tag}.md").write_text(table(rows) + "\n")
+    figure(rows, FIG / f"dem_band_cycle{tag}.png")
+    print(table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
