@@ -197,6 +197,56 @@ def oscillation_length(x, F_D, hysteresis: float = 0.0) -> tuple[float | None, i
     return float(np.mean(np.diff(c))), int(c.size)
 
 
+def running_mean(x, F, window: float) -> np.ndarray:
+    """F averaged over ``window`` of plate travel centred on each sample (over what the record holds at
+    its ends). A DEM record rattles at the grain scale; a running mean over a window short against the
+    band cycle's period but long against a grain keeps the cycle and averages out the rattling.
+
+    >>> x = np.linspace(0.0, 1.0, 101)
+    >>> bool(np.allclose(running_mean(x, 3.0 * x + 1.0, 0.11)[5:-5], 3.0 * x[5:-5] + 1.0))   # a line is kept
+    True
+    """
+    x = _displacement(x)
+    F = _as_record("F", F, x.size)
+    if not window > 0:
+        raise AnalysisError(f"the running-mean window must be a positive displacement, got {window}")
+    c = np.concatenate([[0.0], np.cumsum(F)])
+    lo = np.searchsorted(x, x - window / 2, side="left")
+    hi = np.searchsorted(x, x + window / 2, side="right")
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
+def dominant_period(x, F_D) -> tuple[float | None, float | None]:
+    """(period, peak): the displacement lag of the highest maximum of the autocorrelation of F_D − mean
+    beyond its first zero, within the first half of the record, and that maximum's height. A periodic
+    record gives a peak near 1 at its period, a random one a low peak at no particular lag;
+    (None, None) where the autocorrelation has no zero or no positive maximum there. Uniform sampling
+    in x is assumed (the lag is counted in samples times the median step).
+
+    >>> x = np.linspace(0.0, 4.0, 2000, endpoint=False)
+    >>> period, peak = dominant_period(x, np.mod(x, 0.5))            # a sawtooth of period 0.5
+    >>> round(period, 3), peak > 0.8
+    (0.5, True)
+    """
+    x = _displacement(x)
+    f = _as_record("F_D", F_D, x.size)
+    f = f - f.mean()
+    n = f.size
+    if not np.any(f):
+        return None, None
+    spec = np.fft.rfft(f, 2 * n)
+    ac = np.fft.irfft(spec * np.conj(spec))[: n // 2]
+    ac /= ac[0]
+    # the biased estimate (sums over the overlap, not averages) keeps |ac| <= 1 and damps long lags
+    zero = np.flatnonzero(ac <= 0)
+    if zero.size == 0:
+        return None, None
+    k = zero[0] + int(np.argmax(ac[zero[0]:]))
+    if ac[k] <= 0:
+        return None, None
+    return float(k * np.median(np.diff(x))), float(ac[k])
+
+
 def event_crossings(x, F_D, hysteresis: float = 0.0) -> np.ndarray:
     """The crossings of F_D through its mean that mark the events: the positive-slope ones or the
     negative-slope ones, whichever F_D passes more steeply (median |dF_D/dx| of the sample interval

@@ -211,3 +211,24 @@ def test_standard_errors_of_a_strict_period_and_of_too_few_events():
     assert an.sigma_F_standard_error(x[short], FD[short]) is None
     assert an.delta_L_standard_error(x[short], FD[short]) is None
     assert an.sigma_F_standard_error(x, np.full(x.size, 2.0)) is None
+
+
+def test_running_mean_and_dominant_period_find_a_cycle_under_grain_noise():
+    """A sawtooth of period 0.8 (amplitude 0.3) under white noise ten times its step-to-step change: the
+    running mean over 0.1 keeps the tooth's size, and the autocorrelation finds the period to 2 %."""
+    rng = np.random.default_rng(3)
+    x = np.linspace(0.0, 6.0, 12000, endpoint=False)
+    tooth = 0.3 * np.mod(x, 0.8) / 0.8
+    F = 2.0 + tooth + rng.normal(0.0, 0.3, x.size)
+    smooth = an.running_mean(x, F, 0.1)
+    # white noise of s.d. 0.3 over the window's 200 samples leaves 0.3/sqrt(200) = 0.021
+    inner = slice(100, -100)
+    assert np.std(smooth[inner] - 2.0 - an.running_mean(x, tooth, 0.1)[inner]) < 0.03
+    period, peak = an.dominant_period(x, smooth)
+    assert period == pytest.approx(0.8, rel=0.02) and peak > 0.5
+    # noise alone: no peak anywhere near a periodic one
+    _, peak_noise = an.dominant_period(x, an.running_mean(x, rng.normal(0.0, 0.3, x.size), 0.1))
+    assert peak_noise is None or peak_noise < 0.3
+    assert an.dominant_period(x, np.ones_like(x)) == (None, None)
+    with pytest.raises(an.AnalysisError, match="window"):
+        an.running_mean(x, F, 0.0)

@@ -156,3 +156,23 @@ def test_fem_mesh_convergence_checkpoints_continue_a_study(tmp_path):
     assert a["complete"] and len(a["F"]) == 7
     costs = ("wall_s", "cpu_s")  # the second run's cost adds the reading of the checkpoint
     assert {k: v for k, v in a.items() if k not in costs} == {k: v for k, v in b.items() if k not in costs}
+
+
+def test_dem_band_cycle_quick_dense_bed_dilates_and_loose_bed_compacts(tmp_path):
+    """Both beds of the DEM band-cycle study on an 8-grain plate: each run finishes its 1.5 d of drag, the
+    bed settled without friction is the denser and dilates where the plate passed (ΔA/A_P > 0, the
+    paper's sign above φc) while the one settled with friction 1 compacts, and the running mean over
+    0.1 d takes out much of the grain-scale rattling (σ_F smoothed < 0.7 σ_F raw; 0.51 and 0.40 when written)."""
+    start = time.time()
+    run_script("validation/dem_band_cycle.py", "--quick", "--out", str(tmp_path), timeout=600)
+    doc = fresh_json(FIG / "dem_band_cycle_quick.json", start)
+    rows = {r["prep_friction"]: r for r in doc["rows"]}
+    assert sorted(rows) == [0.0, 1.0]
+    for r in rows.values():
+        assert r["finished"] and abs(r["travel_over_d"] - 1.5) < 0.01
+        assert r["mean_F_over_rho_g_W_d2"] > 0.5
+        assert r["sigma_F_smoothed_over_rho_g_W_d2"] < 0.7 * r["sigma_F_over_rho_g_W_d2"]
+    dense, loose = rows[0.0], rows[1.0]
+    assert dense["phi0"] > loose["phi0"] + 0.02
+    assert dense["delta_A_over_AP"] > 0 > loose["delta_A_over_AP"]
+    assert len(list((tmp_path / "mu0" / "dem_snapshots").glob("*.npz"))) >= 8

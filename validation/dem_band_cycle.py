@@ -85,33 +85,6 @@ def run_one(job):
 
 # -- measurements -----------------------------------------------------------------------------------
 
-def running_mean(x, F, window):
-    """F averaged over ``window`` of plate travel centred on each sample (shorter at the ends)."""
-    c = np.concatenate([[0.0], np.cumsum(F)])
-    lo = np.searchsorted(x, x - window / 2, side="left")
-    hi = np.searchsorted(x, x + window / 2, side="right")
-    return (c[hi] - c[lo]) / (hi - lo)
-
-
-def dominant_period(x, F_D):
-    """(period, peak height) of the autocorrelation of F_D − mean after its first zero; (None, None)
-    when it has no zero or no maximum within the record's first half."""
-    f = F_D - F_D.mean()
-    n = len(f)
-    if n < 16 or not np.any(f):
-        return None, None
-    spec = np.fft.rfft(f, 2 * n)
-    ac = np.fft.irfft(spec * np.conj(spec))[: n // 2]
-    ac /= ac[0]
-    zero = np.flatnonzero(ac <= 0)
-    if zero.size == 0:
-        return None, None
-    k = zero[0] + int(np.argmax(ac[zero[0]:]))
-    if k >= n // 2 - 1 or ac[k] <= 0:
-        return None, None
-    return float(k * np.median(np.diff(x))), float(ac[k])
-
-
 def measure(rec: dict, scene, phi0: float, phi_c: float) -> dict:
     from csplow import analysis
 
@@ -119,13 +92,13 @@ def measure(rec: dict, scene, phi0: float, phi_c: float) -> dict:
     x, F = rec["x"], rec["F_x"]
     scale = phi0 * scene.material.grain_density * scene.bed.gravity * scene.plate.width * d**2
     F_D = analysis.drag_force(x, F)
-    F_s = running_mean(x, F_D, SMOOTH_D * d)
+    F_s = analysis.running_mean(x, F_D, SMOOTH_D * d)
     dL, n_cross = analysis.oscillation_length(x, F_D)
     dL_s, n_cross_s = analysis.oscillation_length(x, F_s)
-    period, peak = dominant_period(x, F_s)
+    period, peak = analysis.dominant_period(x, F_s)
     ahead = rec["eta_m"] - x
     t = rec["t"]
-    stationary = analysis.stationary_fraction(t, running_mean(x, rec["eta_m"], SMOOTH_D * d),
+    stationary = analysis.stationary_fraction(t, analysis.running_mean(x, rec["eta_m"], SMOOTH_D * d),
                                               scene.plate.speed)
     half = x >= x[0] + 0.5 * (x[-1] - x[0])
     return {
@@ -196,24 +169,36 @@ def collect(out: Path, quick: bool, frictions) -> list[dict]:
 # -- figure and table -------------------------------------------------------------------------------
 
 def speed_field(ax, folder: Path, sample: int, scene, title):
-    """The grains at the snapshot nearest ``sample``, coloured by speed over the plate's."""
+    """The grains at the snapshot nearest ``sample``, coloured by their mean speed (over the plate's) from
+    that snapshot to the next: the displacement over 4 d_g of travel, which averages out the rattling
+    that an instantaneous velocity shows; the plate in grey."""
+    from matplotlib.patches import Rectangle
+
     from csplow.dem.units import GrainUnits
 
     files = sorted((folder / "dem_snapshots").glob("*.npz"))
-    if not files:
+    if len(files) < 2:
         ax.set_axis_off()
-        return
-    pick = min(files, key=lambda p: abs(int(p.stem) - sample))
+        return None
+    i = min(range(len(files) - 1), key=lambda j: abs(int(files[j].stem) - sample))
     gu = GrainUnits(scene.material.grain_diameter, scene.material.grain_density, scene.bed.gravity)
-    v = scene.plate.speed / math.sqrt(scene.bed.gravity * gu.d)
     n = scene.plate.depth / gu.d
-    with np.load(pick) as f:
-        xp = float(f["x_plate"])
-        sel = (f["x"] > xp - 0.6 * n) & (f["x"] < xp + 2.2 * n) & (f["y"] > f["y"].max() - 1.6 * n)
-        speed = np.hypot(f["vx"][sel], f["vy"][sel]) / v
-        sc = ax.scatter((f["x"][sel] - xp) / n, f["y"][sel] / n, s=(f["r"][sel] * 72 / n) ** 2 * 2.2,
-                        c=np.clip(speed, 0, 1.2), cmap="viridis", vmin=0, vmax=1.2, linewidths=0)
+    with np.load(files[i]) as a, np.load(files[i + 1]) as b:
+        xp, x, y, r, ids = float(a["x_plate"]), a["x"], a["y"], a["r"], a["ids"]
+        travel = float(b["x_plate"]) - xp
+        pos = {k: j for j, k in enumerate(b["ids"])}
+        both = np.array([k in pos for k in ids])
+        jb = np.array([pos[k] for k in ids[both]])
+        disp = np.full(len(ids), np.nan)
+        disp[both] = np.hypot(b["x"][jb] - x[both], b["y"][jb] - y[both]) / travel
+    surface = np.percentile(y[(x > xp + 1.5 * n)], 99) if np.any(x > xp + 1.5 * n) else y.max()
+    sel = (x > xp - 0.6 * n) & (x < xp + 2.4 * n) & (y > surface - 1.4 * n) & np.isfinite(disp)
+    sc = ax.scatter((x[sel] - xp) / n, (y[sel] - surface) / n, s=(r[sel] * 72 * 2.0 / n) ** 2,
+                    c=np.clip(disp[sel], 0, 1.2), cmap="viridis", vmin=0, vmax=1.2, linewidths=0)
+    thick = scene.plate.thickness / scene.plate.depth
+    ax.add_patch(Rectangle((-thick, -1.0), thick, 1.4, color="0.5", zorder=3))
     ax.set_aspect("equal")
+    ax.set_xlim(-0.6, 2.4)
     ax.set_xlabel("distance ahead of the plate's front / d")
     ax.set_title(title, fontsize=9)
     return sc
@@ -225,7 +210,9 @@ def figure(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig = plt.figure(figsize=(12, 7.5))
+    from csplow import analysis
+
+    fig = plt.figure(figsize=(12, 8.5), layout="constrained")
     gs = fig.add_gridspec(3, 2, height_ratios=[1, 1, 1.1])
     axF = fig.add_subplot(gs[0, :])
     axE = fig.add_subplot(gs[1, :], sharex=axF)
@@ -234,13 +221,11 @@ def figure(rows, path):
         d = scene.plate.depth
         scale = row["phi0"] * scene.material.grain_density * scene.bed.gravity * scene.plate.width * d**2
         x = rec["x"] / d
-        from csplow import analysis
-
         F_D = analysis.drag_force(rec["x"], rec["F_x"])
         lab = f"φ0 − φc = {row['phi0_minus_phi_c']:+.3f}"
         c = colours.get(i, f"C{i + 2}")
         axF.plot(x, F_D / scale, color=c, lw=0.3, alpha=0.35)
-        axF.plot(x, running_mean(rec["x"], F_D, SMOOTH_D * d) / scale, color=c, lw=1.4, label=lab)
+        axF.plot(x, analysis.running_mean(rec["x"], F_D, SMOOTH_D * d) / scale, color=c, lw=1.4, label=lab)
         axE.plot(x, (rec["eta_m"] - rec["x"]) / d, color=c, lw=0.6, label=lab)
     axF.set_ylabel(r"$F_D/\rho g W d^2$")
     axF.legend(fontsize=8, loc="upper left")
@@ -251,18 +236,18 @@ def figure(rows, path):
     dense = max(rows, key=lambda r: r[0]["phi0"])
     row, rec, scene = dense
     n_per = len(rec["x"])
-    k_peak = int(np.argmax(running_mean(rec["x"], rec["F_x"], SMOOTH_D * scene.plate.depth)[n_per // 4:])) + n_per // 4
-    Fs = running_mean(rec["x"], rec["F_x"], SMOOTH_D * scene.plate.depth)
+    Fs = analysis.running_mean(rec["x"], rec["F_x"], SMOOTH_D * scene.plate.depth)
+    k_peak = n_per // 4 + int(np.argmax(Fs[n_per // 4:]))     # past the start-up
     drop_end = k_peak + int(np.argmin(Fs[k_peak: min(n_per, k_peak + n_per // 10)]))
     sc = None
     for j, (k, what) in enumerate(((k_peak, "at the largest force"), (drop_end, "after the drop that follows"))):
         ax = fig.add_subplot(gs[2, j])
         sc = speed_field(ax, Path(row["folder"]), k + 1, scene,
-                         f"({'cd'[j]}) dense bed, {what}, x = {rec['x'][k] / scene.plate.depth:.2f} d: |v|/v_plate") or sc
+                         f"({'cd'[j]}) dense bed, {what}, x = {rec['x'][k] / scene.plate.depth:.2f} d") or sc
         if j == 0:
-            ax.set_ylabel("height / d")
+            ax.set_ylabel("height above the surface / d")
     if sc is not None:
-        fig.colorbar(sc, ax=fig.axes[-2:], shrink=0.8)
+        fig.colorbar(sc, ax=fig.axes[-2:], shrink=0.8, label="grain speed / plate speed (over 4 d_g of travel)")
     fig.savefig(path, dpi=130, bbox_inches="tight")
     plt.close(fig)
 
