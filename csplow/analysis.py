@@ -408,11 +408,15 @@ class Record:
 
 def analyze_record(rec: Record, depth: float, width: float | None = None, speed: float | None = None,
                    depth_loose: float | None = None, bulk_density: float | None = None,
-                   gravity: float = 9.81, hysteresis: float = 0.0, stationary_tolerance: float = 0.05) -> dict:
+                   gravity: float = 9.81, hysteresis: float = 0.0, stationary_tolerance: float = 0.05,
+                   smooth: float = 0.0) -> dict:
     """The paper's quantities of one force record (a model's or a lab's), as a flat dict.
 
     ``speed`` defaults to the record's mean dx/dt. Forces are also reported over ρ g W d² when
-    ``width`` and ``bulk_density`` are known.
+    ``width`` and ``bulk_density`` are known. With ``smooth`` > 0 (a displacement) F_D is replaced by
+    its :func:`running_mean` over that window before σ_F, ΔL, their errors, the dominant period and
+    the θ–F correlation are taken (the mean is unchanged): a record that rattles at the grain scale
+    then shows the cycle underneath (the paper's plain definitions: ``smooth`` = 0).
     """
     if not depth > 0:
         raise AnalysisError(f"--depth must be a positive plate depth in metres, got {depth}")
@@ -421,6 +425,11 @@ def analyze_record(rec: Record, depth: float, width: float | None = None, speed:
     if t.size != x.size:
         raise AnalysisError(f"t has {t.size} samples but x has {x.size}")
     F_D = drag_force(x, rec.F_x, depth, depth_loose)
+    if smooth < 0:
+        raise AnalysisError(f"the smoothing window must be a displacement >= 0 (0: none), got {smooth}")
+    if smooth > 0:
+        F_D = running_mean(x, F_D, smooth)
+    period, peak = dominant_period(x, F_D)
     if speed is None:
         speed = (x[-1] - x[0]) / (t[-1] - t[0])
     dL, n_cross = oscillation_length(x, F_D, hysteresis)
@@ -435,6 +444,10 @@ def analyze_record(rec: Record, depth: float, width: float | None = None, speed:
         "delta_L_over_d": None if dL is None else dL / depth,
         "delta_L_standard_error_m": delta_L_standard_error(x, F_D, hysteresis),
         "n_positive_crossings": n_cross,
+        "dominant_period_m": period,
+        "dominant_period_over_d": None if period is None else period / depth,
+        "autocorrelation_peak": peak,
+        "smoothing_window_m": float(smooth),
         "mean_F_z_N": None if rec.F_z is None else float(np.mean(_as_record("F_z", rec.F_z, x.size))),
         "stationary_fraction": None,
         "theta_mean_deg": None,
@@ -443,7 +456,9 @@ def analyze_record(rec: Record, depth: float, width: float | None = None, speed:
         "samples": int(x.size),
     }
     if x.size >= 2 * MIN_SAMPLES:
-        out["sigma_F_halves_N"] = list(sigma_F_halves(x, rec.F_x, depth, depth_loose))
+        F_raw = _as_record("F_x", rec.F_x, x.size)
+        out["sigma_F_halves_N"] = list(sigma_F_halves(x, running_mean(x, F_raw, smooth) if smooth > 0 else F_raw,
+                                                     depth, depth_loose))
     if rec.eta_m is not None:
         out["stationary_fraction"] = stationary_fraction(t, rec.eta_m, speed, stationary_tolerance)
     if rec.theta_deg is not None:

@@ -85,7 +85,7 @@ def _cmd_analyze(args) -> int:
 
     rec = output.read_forces(args.forces)
     summary = analysis.analyze_record(rec, args.depth, args.width, args.speed, args.depth_loose,
-                                      args.bulk_density, hysteresis=args.hysteresis)
+                                      args.bulk_density, hysteresis=args.hysteresis, smooth=args.smooth)
     summary = {"model": "record", "source": str(args.forces), "version": __version__, **summary}
     out = Path(args.out) if args.out else Path(args.forces).with_name(Path(args.forces).stem + "-analysis")
     if out.exists() and any(out.iterdir()):
@@ -182,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--depth-loose", type=float, help="loose-pack depth d_LP (m) for the (d_LP/d)^2 correction")
     a.add_argument("--hysteresis", type=float, default=0.0,
                    help="zero-crossing hysteresis in N (0: the paper's plain definition)")
+    a.add_argument("--smooth", type=float, default=0.0, metavar="WINDOW",
+                   help="analyse F_D's running mean over WINDOW m of plate travel (0: none, the paper's "
+                   "definitions), for records that rattle at the grain scale")
     a.add_argument("--out", help="output folder (default: FORCES-analysis beside the file)")
     a.set_defaults(func=_cmd_analyze)
 

@@ -70,9 +70,9 @@ def test_non_empty_out_is_refused(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["keep.txt"]
 
 
-def lab_record(path, period=0.05, nan_at=None, header="t_s,x_m,F_x_N,F_z_N"):
+def lab_record(path, period=0.05, nan_at=None, header="t_s,x_m,F_x_N,F_z_N", noise=0.0):
     x = np.linspace(0, 0.5, 2001)
-    F = 4 + 0.5 * np.mod(x / period, 1.0) + 0.8 * x**2
+    F = 4 + 0.5 * np.mod(x / period, 1.0) + 0.8 * x**2 + noise * np.random.default_rng(7).normal(size=x.size)
     if nan_at is not None:
         F[nan_at] = np.nan
     np.savetxt(path, np.column_stack([x / 0.04, x, F, 0 * x]), delimiter=",", header=header, comments="")
@@ -86,6 +86,26 @@ def test_analyze_reproduces_a_known_period(tmp_path):
     assert s["delta_L_m"] == pytest.approx(0.05, rel=0.03)   # 10 periods: cubic-detrend bias ~ 1/N^2
     assert s["sigma_F_N"] == pytest.approx(0.5 / np.sqrt(12), rel=0.02)
     assert (out / "force.png").stat().st_size > 10_000
+
+
+def test_analyze_smooth_finds_the_period_under_grain_noise(tmp_path):
+    """A 5 cm sawtooth of height 0.5 N under white noise of s.d. 0.5 N: the plain crossings are the noise's
+    (ΔL a few samples); the running mean over 1 cm (noise left: 0.5/√40 = 0.08 N) with a hysteresis of
+    0.1 N gives back the period to 4 %, and the autocorrelation finds it to 3 %."""
+    lab_record(tmp_path / "lab.csv", noise=0.5)
+    assert main(["analyze", str(tmp_path / "lab.csv"), "--depth", "0.08", "--out", str(tmp_path / "raw")]) == 0
+    raw = json.loads((tmp_path / "raw" / "summary.json").read_text())
+    assert raw["delta_L_m"] < 0.01 and raw["smoothing_window_m"] == 0.0
+    assert main(["analyze", str(tmp_path / "lab.csv"), "--depth", "0.08", "--smooth", "0.01", "--hysteresis", "0.1",
+                 "--out", str(tmp_path / "smooth")]) == 0
+    s = json.loads((tmp_path / "smooth" / "summary.json").read_text())
+    assert s["smoothing_window_m"] == 0.01
+    assert s["delta_L_m"] == pytest.approx(0.05, rel=0.04)
+    assert s["dominant_period_m"] == pytest.approx(0.05, rel=0.03) and s["autocorrelation_peak"] > 0.5
+    assert s["mean_force_N"] == pytest.approx(raw["mean_force_N"], rel=1e-3)
+    r = csplow("analyze", "lab.csv", "--depth", "0.08", "--smooth", "-1", cwd=tmp_path)
+    assert r.returncode == 2 and "smoothing window" in r.stderr and r.stderr.count("\n") == 1
+    assert not (tmp_path / "lab-analysis").exists()
 
 
 @pytest.mark.parametrize("kind, words", [("nan", "non-finite"), ("header", "missing column")])
