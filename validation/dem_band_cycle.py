@@ -116,6 +116,54 @@ def measure(rec: dict, scene, phi0: float, phi_c: float) -> dict:
     }
 
 
+def snapshot_fronts(folder: Path, scene):
+    """The flow front at half depth and at the surface (the top 3 d_g) from each pair of consecutive
+    snapshots, in plate depths ahead of the plate's front, with the grains' velocities taken as their
+    displacements over the pair's 4 d_g of plate travel: the outermost 1-d_g bin whose grains move on
+    average faster than 0.1 v (csplow.dem.measure.flow_front), without the rattling that sets the
+    record's instantaneous η. Returns (plate travel/d at the pair's midpoint, front at half depth,
+    front at the surface, stationary share of the surface front); None with fewer than three snapshots.
+    The surface front counts as stationary over a pair where it moved in the lab by less than a quarter
+    of the plate's travel (a front in the material moves by 0, one carried with the plate by 1; a
+    grain-size step over the pair is 0.25 of it)."""
+    from csplow.dem import measure
+    from csplow.dem.engine import MOBILE
+    from csplow.dem.units import GrainUnits
+
+    files = sorted((folder / "dem_snapshots").glob("*.npz"))
+    if len(files) < 3:
+        return None
+    gu = GrainUnits(scene.material.grain_diameter, scene.material.grain_density, scene.bed.gravity)
+    n = scene.plate.depth / gu.d
+    v = scene.plate.speed / math.sqrt(scene.bed.gravity * gu.d)
+    xs, half, surf = [], [], []
+    x_start = None
+    for fa, fb in zip(files, files[1:]):
+        with np.load(fa) as a, np.load(fb) as b:
+            pos = {k: j for j, k in enumerate(b["ids"])}
+            keep = np.array([k in pos for k in a["ids"]])
+            jb = np.array([pos[k] for k in a["ids"][keep]])
+            travel = float(b["x_plate"]) - float(a["x_plate"])
+            dt = travel / v
+            x = 0.5 * (a["x"][keep] + b["x"][jb])
+            y = 0.5 * (a["y"][keep] + b["y"][jb])
+            vx = (b["x"][jb] - a["x"][keep]) / dt
+            vy = (b["y"][jb] - a["y"][keep]) / dt
+            xp = 0.5 * (float(a["x_plate"]) + float(b["x_plate"]))
+            if x_start is None:
+                x_start = float(a["x_plate"])
+        far = x > xp + 1.5 * n
+        surface = float(np.percentile(y[far], 99.5)) - 0.5 if far.any() else float(y.max())
+        kind = np.full(x.size, MOBILE, np.int8)
+        half.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 0.5 * n, v, 0.1) - xp)
+        surf.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 1.5, v, 0.1) - xp)
+        xs.append(xp - x_start)
+    xs, half, surf = np.array(xs) / n, np.array(half) / n, np.array(surf) / n
+    lab = xs + surf
+    stationary = float(np.mean(np.abs(np.diff(lab)) <= 0.25 * np.diff(xs)))
+    return xs, half, surf, stationary
+
+
 def load_partial(folder: Path):
     """The record of a run that has not finished, from its last checkpoint (None without one)."""
     ck = folder / "dem_checkpoint.npz"
@@ -155,6 +203,13 @@ def collect(out: Path, quick: bool, frictions) -> list[dict]:
             summary = None
         row = {"prep_friction": mu, "finished": finished, "cpu_seconds": cpu, "folder": str(folder)}
         row.update(measure(rec, scene, phi0, phi_c))
+        fronts = snapshot_fronts(folder, scene)
+        if fronts is not None:
+            xs, half, surf, stationary = fronts
+            row.update({"snapshot_front_half_over_d_mean": float(np.mean(half[xs >= xs[-1] / 2])),
+                        "snapshot_front_surface_over_d_mean": float(np.mean(surf[xs >= xs[-1] / 2])),
+                        "surface_front_stationary_share": stationary, "snapshot_pairs": int(xs.size)})
+        rec["fronts"] = fronts
         if summary is not None:
             row.update({"delta_A_over_AP": summary["delta_A_over_AP"],
                         "stationary_fraction": summary["stationary_fraction"],
@@ -226,13 +281,19 @@ def figure(rows, path):
         c = colours.get(i, f"C{i + 2}")
         axF.plot(x, F_D / scale, color=c, lw=0.3, alpha=0.35)
         axF.plot(x, analysis.running_mean(rec["x"], F_D, SMOOTH_D * d) / scale, color=c, lw=1.4, label=lab)
-        axE.plot(x, (rec["eta_m"] - rec["x"]) / d, color=c, lw=0.6, label=lab)
+        axE.plot(x, (rec["eta_m"] - rec["x"]) / d, color=c, lw=0.3, alpha=0.35)
+        if rec.get("fronts") is not None:
+            xs, half, surf, _ = rec["fronts"]
+            axE.plot(xs, half, "o-", color=c, ms=2.5, lw=1.2, label=f"{lab}: at half depth")
+            axE.plot(xs, surf, "s--", color=c, ms=2.5, lw=1.0, label=f"{lab}: at the surface")
     axF.set_ylabel(r"$F_D/\rho g W d^2$")
     axF.legend(fontsize=8, loc="upper left")
     axF.set_title(f"(a) drag force (thin: raw; thick: running mean over {SMOOTH_D} d)", fontsize=9)
     axE.set_ylabel("flow front ahead of the plate / d")
     axE.set_xlabel("plate travel x/d")
-    axE.set_title("(b) flow front η at half depth: a front fixed in the bed falls at slope −1", fontsize=9)
+    axE.legend(fontsize=7, loc="upper right", ncol=2)
+    axE.set_title("(b) flow front ahead of the plate (thin: the record's η; symbols: from the snapshots, "
+                  "over 4 d_g of travel); a front fixed in the bed falls at slope −1", fontsize=9)
     dense = max(rows, key=lambda r: r[0]["phi0"])
     row, rec, scene = dense
     n_per = len(rec["x"])
@@ -257,8 +318,9 @@ def table(rows) -> str:
         return "—" if v is None else format(v, fmt)
 
     lines = ["| φ0 − φc | travel/d | ⟨F⟩/ρgWd² | σ_F raw / smoothed | ΔL/d raw (crossings) | ΔL/d smoothed (crossings) "
-             "| autocorrelation period/d (peak) | front ahead/d, mean [min, max] | stationary η (smoothed) | ΔA/A_P |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| autocorrelation period/d (peak) | front ahead/d, mean [min, max] | stationary η (smoothed) "
+             "| snapshot fronts ahead/d: half depth, surface | surface front stationary | ΔA/A_P |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row, _, _ in sorted(rows, key=lambda r: r[0]["phi0"]):
         lo, hi = row["front_ahead_over_d_range"]
         lines.append(
@@ -268,6 +330,8 @@ def table(rows) -> str:
             f"| {f(row['delta_L_smoothed_over_d'], '.2f')} ({row['n_crossings_smoothed']}) "
             f"| {f(row['autocorrelation_period_over_d'], '.2f')} ({f(row['autocorrelation_peak'], '.2f')}) "
             f"| {row['front_ahead_over_d_mean']:.2f} [{lo:.2f}, {hi:.2f}] | {f(row['stationary_fraction_smoothed'], '.2f')} "
+            f"| {f(row.get('snapshot_front_half_over_d_mean'), '.2f')}, {f(row.get('snapshot_front_surface_over_d_mean'), '.2f')} "
+            f"| {f(row.get('surface_front_stationary_share'), '.2f')} "
             f"| {f(row.get('delta_A_over_AP'), '+.3f')} |")
     return "\n".join(lines)
 
