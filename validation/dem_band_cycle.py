@@ -349,7 +349,9 @@ def main(argv=None):
         jobs = [(mu, a.quick, str(out)) for mu in a.frictions]
         with ProcessPoolExecutor(max_workers=a.workers) as ex:
             list(ex.map(run_one, jobs))
-    rows = collect(out, a.quick, a.frictions)
+    # every bed in --out, not only this call's: beds added later (--frictions 0.2) join the same table
+    found = {float(f.name[2:]) for f in out.glob("mu*") if f.is_dir()} if out.exists() else set()
+    rows = collect(out, a.quick, sorted(found | set(a.frictions)))
     if not rows:
         print(f"no runs in {out}", file=sys.stderr)
         return 2
