@@ -45,6 +45,7 @@ FIG = REPO / "docs" / "figures"
 DG = 256e-6               # m, the shipped grain
 FRICTIONS = (0.0, 1.0)    # settling frictions: dense and loose beds
 SMOOTH_D = 0.1            # running-mean window of the smoothed force, in plate depths
+BAND_LEVEL = 0.5          # the snapshot fronts: where the grains' mean speed falls below this fraction of v
 
 
 def scene_for(prep_friction: float, quick: bool):
@@ -117,11 +118,13 @@ def measure(rec: dict, scene, phi0: float, phi_c: float) -> dict:
 
 
 def snapshot_fronts(folder: Path, scene):
-    """The flow front at half depth and at the surface (the top 3 d_g) from each pair of consecutive
+    """The band's position at half depth and at the surface (the top 3 d_g) from each pair of consecutive
     snapshots, in plate depths ahead of the plate's front, with the grains' velocities taken as their
-    displacements over the pair's 4 d_g of plate travel: the outermost 1-d_g bin whose grains move on
-    average faster than 0.1 v (csplow.dem.measure.flow_front), without the rattling that sets the
-    record's instantaneous η. Returns (plate travel/d at the pair's midpoint, front at half depth,
+    displacements over the pair's 4 d_g of plate travel: the first 1-d_g bin ahead of the plate whose
+    grains move on average slower than BAND_LEVEL v (csplow.dem.measure.flow_front), i.e. the band's
+    centre between the wedge carried with the plate and the bed at rest. At the record's 0.1 v the front
+    is the outer edge of a slow creep that reaches 2–3 d ahead (the 32-grain runs); the snapshots also
+    leave out the rattling that sets the record's instantaneous η. Returns (plate travel/d at the pair's midpoint, front at half depth,
     front at the surface, stationary share of the surface front); None with fewer than three snapshots.
     The surface front counts as stationary over a pair where it moved in the lab by less than a quarter
     of the plate's travel (a front in the material moves by 0, one carried with the plate by 1; a
@@ -155,8 +158,8 @@ def snapshot_fronts(folder: Path, scene):
         far = x > xp + 1.5 * n
         surface = float(np.percentile(y[far], 99.5)) - 0.5 if far.any() else float(y.max())
         kind = np.full(x.size, MOBILE, np.int8)
-        half.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 0.5 * n, v, 0.1) - xp)
-        surf.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 1.5, v, 0.1) - xp)
+        half.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 0.5 * n, v, BAND_LEVEL) - xp)
+        surf.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 1.5, v, BAND_LEVEL) - xp)
         xs.append(xp - x_start)
     xs, half, surf = np.array(xs) / n, np.array(half) / n, np.array(surf) / n
     lab = xs + surf
@@ -284,16 +287,16 @@ def figure(rows, path):
         axE.plot(x, (rec["eta_m"] - rec["x"]) / d, color=c, lw=0.3, alpha=0.35)
         if rec.get("fronts") is not None:
             xs, half, surf, _ = rec["fronts"]
-            axE.plot(xs, half, "o-", color=c, ms=2.5, lw=1.2, label=f"{lab}: at half depth")
-            axE.plot(xs, surf, "s--", color=c, ms=2.5, lw=1.0, label=f"{lab}: at the surface")
+            axE.plot(xs, half, "o-", color=c, ms=2.5, lw=1.2, label=f"{lab}: band at half depth")
+            axE.plot(xs, surf, "s--", color=c, ms=2.5, lw=1.0, label=f"{lab}: band at the surface")
     axF.set_ylabel(r"$F_D/\rho g W d^2$")
     axF.legend(fontsize=8, loc="upper left")
     axF.set_title(f"(a) drag force (thin: raw; thick: running mean over {SMOOTH_D} d)", fontsize=9)
     axE.set_ylabel("flow front ahead of the plate / d")
     axE.set_xlabel("plate travel x/d")
     axE.legend(fontsize=7, loc="upper right", ncol=2)
-    axE.set_title("(b) flow front ahead of the plate (thin: the record's η; symbols: from the snapshots, "
-                  "over 4 d_g of travel); a front fixed in the bed falls at slope −1", fontsize=9)
+    axE.set_title(f"(b) ahead of the plate: the record's flow front η at 0.1 v (thin) and the band where the grains "
+                  f"slow to {BAND_LEVEL} v (symbols, snapshots over 4 d_g); fixed in the bed: slope −1", fontsize=9)
     dense = max(rows, key=lambda r: r[0]["phi0"])
     row, rec, scene = dense
     n_per = len(rec["x"])
@@ -319,7 +322,7 @@ def table(rows) -> str:
 
     lines = ["| φ0 − φc | travel/d | ⟨F⟩/ρgWd² | σ_F raw / smoothed | ΔL/d raw (crossings) | ΔL/d smoothed (crossings) "
              "| autocorrelation period/d (peak) | front ahead/d, mean [min, max] | stationary η (smoothed) "
-             "| snapshot fronts ahead/d: half depth, surface | surface front stationary | ΔA/A_P |",
+             "| band ahead/d (snapshots, 0.5 v): half depth, surface | surface end stationary | ΔA/A_P |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row, _, _ in sorted(rows, key=lambda r: r[0]["phi0"]):
         lo, hi = row["front_ahead_over_d_range"]
