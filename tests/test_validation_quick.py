@@ -159,12 +159,13 @@ def test_fem_mesh_convergence_checkpoints_continue_a_study(tmp_path):
 
 
 def test_dem_band_cycle_quick_dense_bed_dilates_and_loose_bed_compacts(tmp_path):
-    """Both beds of the DEM band-cycle study on an 8-grain plate: each run finishes its 1.5 d of drag, the
+    """Both beds of the DEM band-cycle study on an 8-grain plate, with the wedge and the FEM beside them:
+    each run finishes its 1.5 d of drag, the
     bed settled without friction is the denser and dilates where the plate passed (ΔA/A_P > 0, the
     paper's sign above φc) while the one settled with friction 1 compacts, and the running mean over
     0.1 d takes out much of the grain-scale rattling (σ_F smoothed < 0.7 σ_F raw; 0.51 and 0.40 when written)."""
     start = time.time()
-    run_script("validation/dem_band_cycle.py", "--quick", "--out", str(tmp_path), timeout=600)
+    run_script("validation/dem_band_cycle.py", "--quick", "--continuum", "--out", str(tmp_path), timeout=900)
     doc = fresh_json(FIG / "dem_band_cycle_quick.json", start)
     rows = {r["prep_friction"]: r for r in doc["rows"]}
     assert sorted(rows) == [0.0, 1.0]
@@ -176,3 +177,9 @@ def test_dem_band_cycle_quick_dense_bed_dilates_and_loose_bed_compacts(tmp_path)
     assert dense["phi0"] > loose["phi0"] + 0.02
     assert dense["delta_A_over_AP"] > 0 > loose["delta_A_over_AP"]
     assert len(list((tmp_path / "mu0" / "dem_snapshots").glob("*.npz"))) >= 8
+    # the wedge and the FEM at the beds' φ0: the wedge's cycle grows with φ0 − φc (σ_F ∝ K(φ0 − φc) in
+    # the friction contrast), and the FEM dilates the denser bed more, as the DEM does
+    cont = {(m["model"], m["prep_friction"]): m for m in doc["continuum"]}
+    assert cont[("wedge", 0.0)]["sigma_F_over_rho_g_W_d2"] > 5 * cont[("wedge", 1.0)]["sigma_F_over_rho_g_W_d2"]
+    assert cont[("fem", 0.0)]["delta_A_over_AP"] > cont[("fem", 1.0)]["delta_A_over_AP"]
+    assert all(m["mean_F_over_rho_g_W_d2"] > 0.5 for m in cont.values())

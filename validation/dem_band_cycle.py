@@ -2,6 +2,7 @@
 
     NUMBA_NUM_THREADS=1 python validation/dem_band_cycle.py [--quick] [--workers 2] [--out runs/dem-band-cycle]
     python validation/dem_band_cycle.py --collect      # tabulate what the runs have reached so far
+    python validation/dem_band_cycle.py --collect --continuum   # and run the wedge and the FEM beside them
 
 The shipped DEM plow (16 grains deep) resolves the mean force, σ_F and the sign of ΔA/A_P, but its ΔL
 is grain-scale (docs/dem.md "Sweep over φ0"): at that depth grain-scale stick-slip swamps the band cycle.
@@ -339,6 +340,57 @@ def table(rows) -> str:
     return "\n".join(lines)
 
 
+def continuum_rows(rows, out: Path, quick: bool) -> list[dict]:
+    """The wedge model and the FEM (local law, the scene's moving top, Δt = h/4 so that the implicit
+    dilatancy does not damp events: docs/localisation.md) on each finished bed's scene at the φ0 the bed
+    reached: the three models side by side at the band-cycle size, with nothing fitted to the drag."""
+    from csplow import run
+
+    table_rows = []
+    for row, _, scene in rows:
+        if not row["finished"]:
+            continue
+        base = scene.with_values({"material.phi0": row["phi0"]})
+        h = base.fem.mesh_h * (2.0 if quick else 1.0)
+        for model, changes in (("wedge", {}),
+                               ("fem", {"fem.mesh_h": h, "fem.time_step": h / 4, "fem.checkpoint_every": 0.5,
+                                        "fem.resume": True})):
+            s = base.with_values({"model": model, **changes})
+            folder = Path(out) / f"{model}-mu{row['prep_friction']:g}"
+            r = run(s, out_dir=folder)
+            sm = r.summary
+            table_rows.append({
+                "model": model, "prep_friction": row["prep_friction"], "phi0_minus_phi_c": row["phi0_minus_phi_c"],
+                "mean_F_over_rho_g_W_d2": sm["mean_force_over_rho_g_W_d2"],
+                "sigma_F_over_rho_g_W_d2": sm["sigma_F_over_rho_g_W_d2"], "delta_L_over_d": sm["delta_L_over_d"],
+                "stationary_fraction": sm["stationary_fraction"], "delta_A_over_AP": sm["delta_A_over_AP"],
+                "cpu_seconds": sm["cpu_seconds"]})
+    return table_rows
+
+
+def continuum_table(rows, models) -> str:
+    def f(v, fmt):
+        return "—" if v is None else format(v, fmt)
+
+    lines = ["| model | φ0 − φc | ⟨F⟩/ρgWd² | σ_F/ρgWd² (DEM: raw / smoothed) | ΔL/d (DEM: smoothed) | stationary η | ΔA/A_P | CPU s |",
+             "|---|---|---|---|---|---|---|---|"]
+    for row, _, _ in sorted(rows, key=lambda r: r[0]["phi0"]):
+        if not row["finished"]:
+            continue
+        lines.append(f"| DEM | {row['phi0_minus_phi_c']:+.4f} | {row['mean_F_over_rho_g_W_d2']:.3f} "
+                     f"| {row['sigma_F_over_rho_g_W_d2']:.3f} / {row['sigma_F_smoothed_over_rho_g_W_d2']:.3f} "
+                     f"| {f(row['delta_L_smoothed_over_d'], '.2f')} | {f(row.get('stationary_fraction'), '.2f')} "
+                     f"| {f(row.get('delta_A_over_AP'), '+.3f')} | {f(row.get('cpu_seconds'), '.0f')} |")
+        for m in models:
+            if m["prep_friction"] != row["prep_friction"]:
+                continue
+            lines.append(f"| {m['model']} | {m['phi0_minus_phi_c']:+.4f} | {m['mean_F_over_rho_g_W_d2']:.3f} "
+                         f"| {f(m['sigma_F_over_rho_g_W_d2'], '.4f')} | {f(m['delta_L_over_d'], '.2f')} "
+                         f"| {f(m['stationary_fraction'], '.2f')} | {f(m['delta_A_over_AP'], '+.3f')} "
+                         f"| {f(m['cpu_seconds'], '.1f')} |")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="plate 8 grains deep, 1.5 d of drag (CI)")
@@ -346,6 +398,8 @@ def main(argv=None):
     ap.add_argument("--out", type=Path, default=None, help="run folders (default runs/dem-band-cycle[-quick])")
     ap.add_argument("--frictions", type=float, nargs="+", default=list(FRICTIONS), help="settling frictions")
     ap.add_argument("--collect", action="store_true", help="only tabulate the runs in --out (finished or not)")
+    ap.add_argument("--continuum", action="store_true",
+                    help="also run the wedge model and the FEM on each finished bed's scene at its φ0")
     a = ap.parse_args(argv)
     out = a.out or REPO / "runs" / ("dem-band-cycle-quick" if a.quick else "dem-band-cycle")
     if not a.collect:
@@ -360,10 +414,14 @@ def main(argv=None):
         return 2
     tag = "_quick" if a.quick else ""
     doc = {"quick": a.quick, "smoothing_window_over_d": SMOOTH_D, "rows": [r for r, _, _ in rows]}
+    text = table(rows)
+    if a.continuum:
+        doc["continuum"] = continuum_rows(rows, out, a.quick)
+        text += "\n\n" + continuum_table(rows, doc["continuum"])
     (FIG / f"dem_band_cycle{tag}.json").write_text(json.dumps(doc, indent=1, default=float))
-    (FIG / f"dem_band_cycle{tag}.md").write_text(table(rows) + "\n")
+    (FIG / f"dem_band_cycle{tag}.md").write_text(text + "\n")
     figure(rows, FIG / f"dem_band_cycle{tag}.png")
-    print(table(rows))
+    print(text)
     return 0
 
 
