@@ -293,7 +293,8 @@ def figure(rows, path):
     axF.set_ylabel(r"$F_D/\rho g W d^2$")
     axF.legend(fontsize=8, loc="upper left")
     axF.set_title(f"(a) drag force (thin: raw; thick: running mean over {SMOOTH_D} d)", fontsize=9)
-    axE.set_ylabel("flow front ahead of the plate / d")
+    axE.set_ylabel("ahead of the plate / d")
+    axE.set_ylim(0.0, 3.5)        # the record's η jumps to the bed's end where rattling crosses 0.1 v
     axE.set_xlabel("plate travel x/d")
     axE.legend(fontsize=7, loc="upper right", ncol=2)
     axE.set_title(f"(b) ahead of the plate: the record's flow front η at 0.1 v (thin) and the band where the grains "
