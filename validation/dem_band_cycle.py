@@ -18,10 +18,15 @@ What is measured, beyond the common summary (csplow.analysis.summarize):
   cycle of period ~d does not), its σ and its ΔL between positive crossings;
 - the dominant period: the first maximum of the autocorrelation of the smoothed F_D after its first
   zero, with its height (a periodic record gives a peak near 1, a random one near 0);
-- the flow front η at half depth (the outermost grain moving faster than 0.1 v): its distance ahead of
-  the plate, and the stationary fraction of η (the paper's Fig. 4: above φc the front stays put while
-  the plate comes up to it, below φc it moves with the plate);
-- from the snapshots, the grains' speed field at the largest force and just after the largest drop.
+- the record's flow front η at half depth (the scene's 0.1 v threshold, instantaneous velocities): its
+  distance ahead of the plate and its stationary fraction, η taken through the same running mean;
+- the band from the snapshots (grain displacements over 4 d_g of travel, so no rattling): where the
+  grains slow to 0.5 v ahead of the plate, at half depth and at the surface, and the share of the
+  snapshot intervals over which the band's surface end stays put in the bed (the paper's Fig. 4: above
+  φc the band stays in the material while the plate comes up to it, below φc it moves with the plate);
+- the grains' speed field at the largest smoothed force and after the drop that follows;
+- with ``--continuum``, the wedge model and the FEM (local law, the scene's moving top, Δt = h/4) on
+  each finished bed's scene at the φ0 it reached: the three models side by side.
 
 ``--quick``: a plate 8 grains deep dragged 1.5 d, both beds (about a minute per run; CI).
 
