@@ -290,7 +290,6 @@ def figure(rows, path):
         c = colours.get(i, f"C{i + 2}")
         axF.plot(x, F_D / scale, color=c, lw=0.3, alpha=0.35)
         axF.plot(x, analysis.running_mean(rec["x"], F_D, SMOOTH_D * d) / scale, color=c, lw=1.4, label=lab)
-        axE.plot(x, (rec["eta_m"] - rec["x"]) / d, color=c, lw=0.3, alpha=0.35)
         if rec.get("fronts") is not None:
             xs, half, surf, _ = rec["fronts"]
             axE.plot(xs, half, "o-", color=c, ms=2.5, lw=1.2, label=f"{lab}: band at half depth")
@@ -299,11 +298,11 @@ def figure(rows, path):
     axF.legend(fontsize=8, loc="upper left")
     axF.set_title(f"(a) drag force (thin: raw; thick: running mean over {SMOOTH_D} d)", fontsize=9)
     axE.set_ylabel("ahead of the plate / d")
-    axE.set_ylim(0.0, 3.5)        # the record's η jumps to the bed's end where rattling crosses 0.1 v
+    axE.set_ylim(0.0, 3.0)
     axE.set_xlabel("plate travel x/d")
     axE.legend(fontsize=7, loc="upper right", ncol=2)
-    axE.set_title(f"(b) ahead of the plate: the record's flow front η at 0.1 v (thin) and the band where the grains "
-                  f"slow to {BAND_LEVEL} v (symbols, snapshots over 4 d_g); fixed in the bed: slope −1", fontsize=9)
+    axE.set_title(f"(b) the band ahead of the plate: where the grains slow to {BAND_LEVEL} v (snapshots, displacements "
+                  f"over 4 d_g of travel); a band fixed in the bed falls at slope −1", fontsize=9)
     dense = max(rows, key=lambda r: r[0]["phi0"])
     row, rec, scene = dense
     n_per = len(rec["x"])
