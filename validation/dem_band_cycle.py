@@ -92,6 +92,25 @@ def run_one(job):
 
 # -- measurements -----------------------------------------------------------------------------------
 
+def force_spectrum(x_d, f):
+    """(wavelength/d, power spectral density) of f − mean against plate travel x_d (in d): Welch's
+    estimate over Hann-windowed segments 1 d long, half overlapping, so that each wavelength from a few
+    grains to 1 d has its own bin (the bins are 1/d apart in wavenumber)."""
+    from scipy.signal import welch
+
+    dx = float(np.median(np.diff(x_d)))
+    k, P = welch(f - f.mean(), fs=1.0 / dx, nperseg=min(len(f), int(round(1.0 / dx))))
+    return 1.0 / k[1:], P[1:]
+
+
+def band_power(lam, P, lo, hi):
+    """The variance of the record in wavelengths lo ≤ λ ≤ hi (d): the PSD integrated over those bins."""
+    k = 1.0 / lam
+    dk = float(np.median(np.abs(np.diff(k))))
+    sel = (lam >= lo) & (lam <= hi)
+    return float(np.sum(P[sel]) * dk)
+
+
 def measure(rec: dict, scene, phi0: float, phi_c: float) -> dict:
     from csplow import analysis
 
@@ -108,6 +127,7 @@ def measure(rec: dict, scene, phi0: float, phi_c: float) -> dict:
     stationary = analysis.stationary_fraction(t, analysis.running_mean(x, rec["eta_m"], SMOOTH_D * d),
                                               scene.plate.speed)
     half = x >= x[0] + 0.5 * (x[-1] - x[0])
+    lam, P = force_spectrum(x / d, F_D / scale)
     return {
         "phi0": phi0, "phi0_minus_phi_c": phi0 - phi_c, "travel_over_d": float((x[-1] - x[0]) / d),
         "mean_F_over_rho_g_W_d2": float(F_D.mean() / scale),
@@ -120,6 +140,8 @@ def measure(rec: dict, scene, phi0: float, phi_c: float) -> dict:
         "front_ahead_over_d_mean": float(np.mean(ahead[half]) / d),
         "front_ahead_over_d_range": [float(np.min(ahead[half]) / d), float(np.max(ahead[half]) / d)],
         "stationary_fraction_smoothed": stationary,
+        # where σ_F² lives: grain-scale slip (3–6 grains on the 32-grain plate) and the band cycle's scale
+        "power_0.1_0.2_d": band_power(lam, P, 0.1, 0.2), "power_0.25_1_d": band_power(lam, P, 0.25, 1.0),
     }
 
 
@@ -276,8 +298,8 @@ def figure(rows, path):
 
     from csplow import analysis
 
-    fig = plt.figure(figsize=(12, 8.5), layout="constrained")
-    gs = fig.add_gridspec(3, 2, height_ratios=[1, 1, 1.1])
+    fig = plt.figure(figsize=(12, 11.5), layout="constrained")
+    gs = fig.add_gridspec(4, 2, height_ratios=[1, 1, 1.1, 1])
     axF = fig.add_subplot(gs[0, :])
     axE = fig.add_subplot(gs[1, :], sharex=axF)
     colours = {0: "C3", 1: "C0"}
@@ -307,17 +329,44 @@ def figure(rows, path):
     row, rec, scene = dense
     n_per = len(rec["x"])
     Fs = analysis.running_mean(rec["x"], rec["F_x"], SMOOTH_D * scene.plate.depth)
-    k_peak = n_per // 4 + int(np.argmax(Fs[n_per // 4:]))     # past the start-up
-    drop_end = k_peak + int(np.argmin(Fs[k_peak: min(n_per, k_peak + n_per // 10)]))
+    lo, hi = n_per // 4, (3 * n_per) // 4                      # past the start-up, before the record's end
+    k_peak = lo + int(np.argmax(Fs[lo:hi]))
     sc = None
-    for j, (k, what) in enumerate(((k_peak, "at the largest force"), (drop_end, "after the drop that follows"))):
+    for j, (r, rc, sn) in enumerate(sorted(rows, key=lambda r: -r[0]["phi0"])[:2]):
         ax = fig.add_subplot(gs[2, j])
-        sc = speed_field(ax, Path(row["folder"]), k + 1, scene,
-                         f"({'cd'[j]}) dense bed, {what}, x = {rec['x'][k] / scene.plate.depth:.2f} d") or sc
+        k = min(k_peak, len(rc["x"]) - 1)
+        what = "dense bed, at its largest force" if j == 0 else "the looser bed, at the same travel"
+        sc = speed_field(ax, Path(r["folder"]), k + 1, sn,
+                         f"({'cd'[j]}) φ0 − φc = {r['phi0_minus_phi_c']:+.3f}: {what}, x = {rc['x'][k] / sn.plate.depth:.2f} d") or sc
         if j == 0:
             ax.set_ylabel("height above the surface / d")
     if sc is not None:
         fig.colorbar(sc, ax=fig.axes[-2:], shrink=0.8, label="grain speed / plate speed (over 4 d_g of travel)")
+    axP = fig.add_subplot(gs[3, 0])
+    axA = fig.add_subplot(gs[3, 1])
+    for i, (r, rc, sn) in enumerate(rows):
+        d = sn.plate.depth
+        scale = r["phi0"] * sn.material.grain_density * sn.bed.gravity * sn.plate.width * d**2
+        F_D = analysis.drag_force(rc["x"], rc["F_x"]) / scale
+        lam, P = force_spectrum(rc["x"] / d, F_D)
+        c = colours.get(i, f"C{i + 2}")
+        axP.loglog(lam, P, "o-", color=c, ms=3, lw=1, label=f"φ0 − φc = {r['phi0_minus_phi_c']:+.3f}")
+        f = analysis.running_mean(rc["x"], F_D, SMOOTH_D * d)
+        f = f - f.mean()
+        ac = np.correlate(f, f, "full")[f.size - 1:][: f.size // 2]
+        axA.plot(np.arange(ac.size) * np.median(np.diff(rc["x"])) / d, ac / ac[0], color=c, lw=1.2)
+    grain = DG / dense[2].plate.depth
+    axP.set_xlim(0.5 * grain, 1.2)           # below a grain the spectrum is the rattling's
+    axP.axvline(grain, color="k", lw=0.5, ls=":")
+    axP.text(grain * 1.05, axP.get_ylim()[0] * 2, "one grain", fontsize=7)
+    axP.set_xlabel("wavelength / d")
+    axP.set_ylabel(r"PSD of $F_D/\rho g W d^2$ (per 1/d)")
+    axP.legend(fontsize=8)
+    axP.set_title("(e) where the fluctuations live: power spectrum in plate travel (Welch, 1 d segments)", fontsize=9)
+    axA.axhline(0, color="k", lw=0.5)
+    axA.set_xlabel("lag / d")
+    axA.set_ylabel("autocorrelation")
+    axA.set_title(f"(f) autocorrelation of the running mean over {SMOOTH_D} d", fontsize=9)
     fig.savefig(path, dpi=130, bbox_inches="tight")
     plt.close(fig)
 
@@ -328,8 +377,9 @@ def table(rows) -> str:
 
     lines = ["| φ0 − φc | travel/d | ⟨F⟩/ρgWd² | σ_F raw / smoothed | ΔL/d raw (crossings) | ΔL/d smoothed (crossings) "
              "| autocorrelation period/d (peak) | front ahead/d, mean [min, max] | stationary η (smoothed) "
-             "| band ahead/d (snapshots, 0.5 v): half depth, surface | surface end stationary | ΔA/A_P |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| band ahead/d (snapshots, 0.5 v): half depth, surface | surface end stationary "
+             "| variance at λ = 0.1–0.2 d / 0.25–1 d | ΔA/A_P |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row, _, _ in sorted(rows, key=lambda r: r[0]["phi0"]):
         lo, hi = row["front_ahead_over_d_range"]
         lines.append(
@@ -341,6 +391,7 @@ def table(rows) -> str:
             f"| {row['front_ahead_over_d_mean']:.2f} [{lo:.2f}, {hi:.2f}] | {f(row['stationary_fraction_smoothed'], '.2f')} "
             f"| {f(row.get('snapshot_front_half_over_d_mean'), '.2f')}, {f(row.get('snapshot_front_surface_over_d_mean'), '.2f')} "
             f"| {f(row.get('surface_front_stationary_share'), '.2f')} "
+            f"| {row['power_0.1_0.2_d']:.4f} / {row['power_0.25_1_d']:.4f} "
             f"| {f(row.get('delta_A_over_AP'), '+.3f')} |")
     return "\n".join(lines)
 
