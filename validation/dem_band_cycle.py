@@ -51,6 +51,7 @@ FIG = REPO / "docs" / "figures"
 DG = 256e-6               # m, the shipped grain
 FRICTIONS = (0.0, 1.0)    # settling frictions: dense and loose beds
 SMOOTH_D = 0.1            # running-mean window of the smoothed force, in plate depths
+WINDOW_FROM_D = 2.0       # the measures are taken over x >= this (d): the heap builds over the first 1-2 d
 BAND_LEVEL = 0.5          # the snapshot fronts: where the grains' mean speed falls below this fraction of v
 
 
@@ -111,10 +112,17 @@ def band_power(lam, P, lo, hi):
     return float(np.sum(P[sel]) * dk)
 
 
-def measure(rec: dict, scene, phi0: float, phi_c: float) -> dict:
+def measure(rec: dict, scene, phi0: float, phi_c: float, quick: bool = False) -> dict:
+    """The force and flow-front measures over the window past the start-up (x ≥ WINDOW_FROM_D d, the
+    heap builds over the first 1–2 d; the whole record where it is not yet that long)."""
     from csplow import analysis
 
     d = scene.plate.depth
+    start = (0.5 if quick else WINDOW_FROM_D) * d
+    keep = rec["x"] >= rec["x"][0] + start
+    if keep.sum() < 64:
+        keep = np.ones(rec["x"].size, bool)
+    rec = {k: v[keep] for k, v in rec.items() if isinstance(v, np.ndarray) and v.shape == keep.shape}
     x, F = rec["x"], rec["F_x"]
     scale = phi0 * scene.material.grain_density * scene.bed.gravity * scene.plate.width * d**2
     F_D = analysis.drag_force(x, F)
@@ -129,7 +137,8 @@ def measure(rec: dict, scene, phi0: float, phi_c: float) -> dict:
     half = x >= x[0] + 0.5 * (x[-1] - x[0])
     lam, P = force_spectrum(x / d, F_D / scale)
     return {
-        "phi0": phi0, "phi0_minus_phi_c": phi0 - phi_c, "travel_over_d": float((x[-1] - x[0]) / d),
+        "phi0": phi0, "phi0_minus_phi_c": phi0 - phi_c, "travel_over_d": float(x[-1] / d),
+        "window_over_d": [float(x[0] / d), float(x[-1] / d)],
         "mean_F_over_rho_g_W_d2": float(F_D.mean() / scale),
         "sigma_F_over_rho_g_W_d2": analysis.sigma_F(F_D) / scale,
         "sigma_F_smoothed_over_rho_g_W_d2": analysis.sigma_F(F_s) / scale,
@@ -233,7 +242,7 @@ def collect(out: Path, quick: bool, frictions) -> list[dict]:
             phi0, finished, cpu = part["phi0"], False, None
             summary = None
         row = {"prep_friction": mu, "finished": finished, "cpu_seconds": cpu, "folder": str(folder)}
-        row.update(measure(rec, scene, phi0, phi_c))
+        row.update(measure(rec, scene, phi0, phi_c, quick))
         fronts = snapshot_fronts(folder, scene)
         if fronts is not None:
             xs, half, surf, stationary = fronts
@@ -375,7 +384,7 @@ def table(rows) -> str:
     def f(v, fmt):
         return "—" if v is None else format(v, fmt)
 
-    lines = ["| φ0 − φc | travel/d | ⟨F⟩/ρgWd² | σ_F raw / smoothed | ΔL/d raw (crossings) | ΔL/d smoothed (crossings) "
+    lines = ["| φ0 − φc | window x/d | ⟨F⟩/ρgWd² | σ_F raw / smoothed | ΔL/d raw (crossings) | ΔL/d smoothed (crossings) "
              "| autocorrelation period/d (peak) | front ahead/d, mean [min, max] | stationary η (smoothed) "
              "| band ahead/d (snapshots, 0.5 v): half depth, surface | surface end stationary "
              "| variance at λ = 0.1–0.2 d / 0.25–1 d | ΔA/A_P |",
@@ -383,7 +392,8 @@ def table(rows) -> str:
     for row, _, _ in sorted(rows, key=lambda r: r[0]["phi0"]):
         lo, hi = row["front_ahead_over_d_range"]
         lines.append(
-            f"| {row['phi0_minus_phi_c']:+.4f} | {row['travel_over_d']:.2f}{'' if row['finished'] else ' (running)'} "
+            f"| {row['phi0_minus_phi_c']:+.4f} | {row['window_over_d'][0]:.1f}–{row['window_over_d'][1]:.2f}"
+            f"{'' if row['finished'] else ' (running)'} "
             f"| {row['mean_F_over_rho_g_W_d2']:.3f} | {row['sigma_F_over_rho_g_W_d2']:.3f} / "
             f"{row['sigma_F_smoothed_over_rho_g_W_d2']:.3f} | {f(row['delta_L_over_d'], '.3f')} ({row['n_crossings']}) "
             f"| {f(row['delta_L_smoothed_over_d'], '.2f')} ({row['n_crossings_smoothed']}) "
