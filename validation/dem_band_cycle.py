@@ -176,7 +176,7 @@ def snapshot_fronts(folder: Path, scene):
     gu = GrainUnits(scene.material.grain_diameter, scene.material.grain_density, scene.bed.gravity)
     n = scene.plate.depth / gu.d
     v = scene.plate.speed / math.sqrt(scene.bed.gravity * gu.d)
-    xs, half, surf = [], [], []
+    xs, half, surf, width = [], [], [], []
     x_start = None
     for fa, fb in zip(files, files[1:]):
         with np.load(fa) as a, np.load(fb) as b:
@@ -196,12 +196,14 @@ def snapshot_fronts(folder: Path, scene):
         surface = float(np.percentile(y[far], 99.5)) - 0.5 if far.any() else float(y.max())
         kind = np.full(x.size, MOBILE, np.int8)
         half.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 0.5 * n, v, BAND_LEVEL) - xp)
+        width.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 0.5 * n, v, 0.1)
+                     - measure.flow_front(x, y, vx, vy, kind, xp, surface - 0.5 * n, v, 0.9))
         surf.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 1.5, v, BAND_LEVEL) - xp)
         xs.append(xp - x_start)
-    xs, half, surf = np.array(xs) / n, np.array(half) / n, np.array(surf) / n
+    xs, half, surf, width = np.array(xs) / n, np.array(half) / n, np.array(surf) / n, np.array(width) / n
     lab = xs + surf
     stationary = float(np.mean(np.abs(np.diff(lab)) <= 0.25 * np.diff(xs)))
-    return xs, half, surf, stationary
+    return xs, half, surf, stationary, width
 
 
 def load_partial(folder: Path):
@@ -245,8 +247,10 @@ def collect(out: Path, quick: bool, frictions) -> list[dict]:
         row.update(measure(rec, scene, phi0, phi_c, quick))
         fronts = snapshot_fronts(folder, scene)
         if fronts is not None:
-            xs, half, surf, stationary = fronts
+            xs, half, surf, stationary, width = fronts
             row.update({"snapshot_front_half_over_d_mean": float(np.mean(half[xs >= xs[-1] / 2])),
+                        "band_width_over_d_mean": float(np.mean(width[xs >= xs[-1] / 2])),
+                        "band_width_over_d_sd": float(np.std(width[xs >= xs[-1] / 2])),
                         "snapshot_front_surface_over_d_mean": float(np.mean(surf[xs >= xs[-1] / 2])),
                         "surface_front_stationary_share": stationary, "snapshot_pairs": int(xs.size)})
         rec["fronts"] = fronts
@@ -322,7 +326,7 @@ def figure(rows, path):
         axF.plot(x, F_D / scale, color=c, lw=0.3, alpha=0.35)
         axF.plot(x, analysis.running_mean(rec["x"], F_D, SMOOTH_D * d) / scale, color=c, lw=1.4, label=lab)
         if rec.get("fronts") is not None:
-            xs, half, surf, _ = rec["fronts"]
+            xs, half, surf = rec["fronts"][:3]
             axE.plot(xs, half, "o-", color=c, ms=2.5, lw=1.2, label=f"{lab}: band at half depth")
             axE.plot(xs, surf, "s--", color=c, ms=2.5, lw=1.0, label=f"{lab}: band at the surface")
     axF.set_ylabel(r"$F_D/\rho g W d^2$")
@@ -353,29 +357,34 @@ def figure(rows, path):
         fig.colorbar(sc, ax=fig.axes[-2:], shrink=0.8, label="grain speed / plate speed (over 4 d_g of travel)")
     axP = fig.add_subplot(gs[3, 0])
     axA = fig.add_subplot(gs[3, 1])
+    p_lo = np.inf
     for i, (r, rc, sn) in enumerate(rows):
         d = sn.plate.depth
         scale = r["phi0"] * sn.material.grain_density * sn.bed.gravity * sn.plate.width * d**2
-        F_D = analysis.drag_force(rc["x"], rc["F_x"]) / scale
-        lam, P = force_spectrum(rc["x"] / d, F_D)
+        w = (rc["x"] >= r["window_over_d"][0] * d)                   # the table's window
+        F_D = analysis.drag_force(rc["x"][w], rc["F_x"][w]) / scale
+        lam, P = force_spectrum(rc["x"][w] / d, F_D)
         c = colours.get(i, f"C{i + 2}")
         axP.loglog(lam, P, "o-", color=c, ms=3, lw=1, label=f"φ0 − φc = {r['phi0_minus_phi_c']:+.3f}")
-        f = analysis.running_mean(rc["x"], F_D, SMOOTH_D * d)
+        f = analysis.running_mean(rc["x"][w], F_D, SMOOTH_D * d)
         f = f - f.mean()
         ac = np.correlate(f, f, "full")[f.size - 1:][: f.size // 2]
         axA.plot(np.arange(ac.size) * np.median(np.diff(rc["x"])) / d, ac / ac[0], color=c, lw=1.2)
+        visible = lam >= 0.5 * DG / d
+        p_lo = min(p_lo, float(P[visible].min()))
     grain = DG / dense[2].plate.depth
     axP.set_xlim(0.5 * grain, 1.2)           # below a grain the spectrum is the rattling's
+    axP.set_ylim(bottom=0.5 * p_lo)
     axP.axvline(grain, color="k", lw=0.5, ls=":")
     axP.text(grain * 1.05, axP.get_ylim()[0] * 2, "one grain", fontsize=7)
     axP.set_xlabel("wavelength / d")
     axP.set_ylabel(r"PSD of $F_D/\rho g W d^2$ (per 1/d)")
     axP.legend(fontsize=8)
-    axP.set_title("(e) where the fluctuations live: power spectrum in plate travel (Welch, 1 d segments)", fontsize=9)
+    axP.set_title("(e) where the fluctuations live: power spectrum in plate travel (Welch, 1 d segments; past the start-up)", fontsize=9)
     axA.axhline(0, color="k", lw=0.5)
     axA.set_xlabel("lag / d")
     axA.set_ylabel("autocorrelation")
-    axA.set_title(f"(f) autocorrelation of the running mean over {SMOOTH_D} d", fontsize=9)
+    axA.set_title(f"(f) autocorrelation of the running mean over {SMOOTH_D} d (past the start-up)", fontsize=9)
     fig.savefig(path, dpi=130, bbox_inches="tight")
     plt.close(fig)
 
@@ -386,9 +395,9 @@ def table(rows) -> str:
 
     lines = ["| φ0 − φc | window x/d | ⟨F⟩/ρgWd² | σ_F raw / smoothed | ΔL/d raw (crossings) | ΔL/d smoothed (crossings) "
              "| autocorrelation period/d (peak) | front ahead/d, mean [min, max] | stationary η (smoothed) "
-             "| band ahead/d (snapshots, 0.5 v): half depth, surface | surface end stationary "
+             "| band ahead/d (snapshots, 0.5 v): half depth, surface | band width/d (0.9 → 0.1 v) | surface end stationary "
              "| variance at λ = 0.1–0.2 d / 0.25–1 d | ΔA/A_P |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row, _, _ in sorted(rows, key=lambda r: r[0]["phi0"]):
         lo, hi = row["front_ahead_over_d_range"]
         lines.append(
@@ -400,6 +409,7 @@ def table(rows) -> str:
             f"| {f(row['autocorrelation_period_over_d'], '.2f')} ({f(row['autocorrelation_peak'], '.2f')}) "
             f"| {row['front_ahead_over_d_mean']:.2f} [{lo:.2f}, {hi:.2f}] | {f(row['stationary_fraction_smoothed'], '.2f')} "
             f"| {f(row.get('snapshot_front_half_over_d_mean'), '.2f')}, {f(row.get('snapshot_front_surface_over_d_mean'), '.2f')} "
+            f"| {f(row.get('band_width_over_d_mean'), '.2f')} ± {f(row.get('band_width_over_d_sd'), '.2f')} "
             f"| {f(row.get('surface_front_stationary_share'), '.2f')} "
             f"| {row['power_0.1_0.2_d']:.4f} / {row['power_0.25_1_d']:.4f} "
             f"| {f(row.get('delta_A_over_AP'), '+.3f')} |")
@@ -409,8 +419,10 @@ def table(rows) -> str:
 def continuum_rows(rows, out: Path, quick: bool) -> list[dict]:
     """The wedge model and the FEM (local law, the scene's moving top, Δt = h/4 so that the implicit
     dilatancy does not damp events: docs/localisation.md) on each finished bed's scene at the φ0 the bed
-    reached: the three models side by side at the band-cycle size, with nothing fitted to the drag."""
-    from csplow import run
+    reached: the three models side by side at the band-cycle size, with nothing fitted to the drag.
+    Their records are analysed over the DEM's window (past the start-up), as the DEM's are; ΔA/A_P is the
+    whole drag's."""
+    from csplow import analysis, run
 
     table_rows = []
     for row, _, scene in rows:
@@ -424,7 +436,13 @@ def continuum_rows(rows, out: Path, quick: bool) -> list[dict]:
             s = base.with_values({"model": model, **changes})
             folder = Path(out) / f"{model}-mu{row['prep_friction']:g}"
             r = run(s, out_dir=folder)
-            sm = r.summary
+            w = r.x >= r.x[0] + row["window_over_d"][0] * s.plate.depth
+            rec = analysis.Record(r.t[w], r.x[w], r.F_x[w], None if r.F_z is None else r.F_z[w],
+                                  None if r.theta_deg is None else r.theta_deg[w],
+                                  None if r.eta_m is None else r.eta_m[w])
+            sm = analysis.analyze_record(rec, s.plate.depth, s.plate.width, s.plate.speed,
+                                         bulk_density=row["phi0"] * s.material.grain_density, gravity=s.bed.gravity)
+            sm.update(delta_A_over_AP=r.delta_A_over_AP, cpu_seconds=r.summary["cpu_seconds"])
             table_rows.append({
                 "model": model, "prep_friction": row["prep_friction"], "phi0_minus_phi_c": row["phi0_minus_phi_c"],
                 "mean_F_over_rho_g_W_d2": sm["mean_force_over_rho_g_W_d2"],
@@ -450,8 +468,10 @@ def continuum_table(rows, models) -> str:
         for m in models:
             if m["prep_friction"] != row["prep_friction"]:
                 continue
+            steady = (m["sigma_F_over_rho_g_W_d2"] or 0.0) < 1e-3 * m["mean_F_over_rho_g_W_d2"]
+            dL = "steady" if steady else f(m["delta_L_over_d"], ".2f")     # crossings of round-off are no period
             lines.append(f"| {m['model']} | {m['phi0_minus_phi_c']:+.4f} | {m['mean_F_over_rho_g_W_d2']:.3f} "
-                         f"| {f(m['sigma_F_over_rho_g_W_d2'], '.4f')} | {f(m['delta_L_over_d'], '.2f')} "
+                         f"| {f(m['sigma_F_over_rho_g_W_d2'], '.4f')} | {dL} "
                          f"| {f(m['stationary_fraction'], '.2f')} | {f(m['delta_A_over_AP'], '+.3f')} "
                          f"| {f(m['cpu_seconds'], '.1f')} |")
     return "\n".join(lines)
