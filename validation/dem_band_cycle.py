@@ -154,6 +154,18 @@ def measure(rec: dict, scene, phi0: float, phi_c: float, quick: bool = False) ->
     }
 
 
+def matched(a, b):
+    """Indices into snapshots ``a`` and ``b`` of the grains present in both (spilled grains drop out)."""
+    _, ia, ib = np.intersect1d(a["ids"], b["ids"], assume_unique=True, return_indices=True)
+    return ia, ib
+
+
+def bed_surface(x, y, x_plate, n):
+    """The undisturbed surface height (grain units): the top grains more than 1.5 plate depths ahead."""
+    far = x > x_plate + 1.5 * n
+    return float(np.percentile(y[far], 99.5)) - 0.5 if far.any() else float(y.max())
+
+
 def snapshot_fronts(folder: Path, scene):
     """The band's position at half depth and at the surface (the top 3 d_g) from each pair of consecutive
     snapshots, in plate depths ahead of the plate's front, with the grains' velocities taken as their
@@ -161,11 +173,12 @@ def snapshot_fronts(folder: Path, scene):
     grains move on average slower than BAND_LEVEL v (csplow.dem.measure.flow_front), i.e. the band's
     centre between the wedge carried with the plate and the bed at rest. At the record's 0.1 v the front
     is the outer edge of a slow creep that reaches 2–3 d ahead (the 32-grain runs); the snapshots also
-    leave out the rattling that sets the record's instantaneous η. Returns (plate travel/d at the pair's midpoint, front at half depth,
-    front at the surface, stationary share of the surface front); None with fewer than three snapshots.
-    The surface front counts as stationary over a pair where it moved in the lab by less than a quarter
-    of the plate's travel (a front in the material moves by 0, one carried with the plate by 1; a
-    grain-size step over the pair is 0.25 of it)."""
+    leave out the rattling that sets the record's instantaneous η. Returns (plate travel/d at the pair's
+    midpoint, the band at half depth, the band at the surface, the surface end's stationary share, the
+    band's width at half depth from where the grains slow below 0.9 v to where they fall below 0.1 v);
+    None with fewer than three snapshots. The surface end counts as stationary over a pair where it
+    moved in the lab by less than a quarter of the plate's travel (a band in the material moves by 0, one
+    carried with the plate by 1; a grain-size step over the pair is 0.25 of it)."""
     from csplow.dem import measure
     from csplow.dem.engine import MOBILE
     from csplow.dem.units import GrainUnits
@@ -180,20 +193,16 @@ def snapshot_fronts(folder: Path, scene):
     x_start = None
     for fa, fb in zip(files, files[1:]):
         with np.load(fa) as a, np.load(fb) as b:
-            pos = {k: j for j, k in enumerate(b["ids"])}
-            keep = np.array([k in pos for k in a["ids"]])
-            jb = np.array([pos[k] for k in a["ids"][keep]])
-            travel = float(b["x_plate"]) - float(a["x_plate"])
-            dt = travel / v
-            x = 0.5 * (a["x"][keep] + b["x"][jb])
-            y = 0.5 * (a["y"][keep] + b["y"][jb])
-            vx = (b["x"][jb] - a["x"][keep]) / dt
-            vy = (b["y"][jb] - a["y"][keep]) / dt
+            ia, ib = matched(a, b)
+            dt = (float(b["x_plate"]) - float(a["x_plate"])) / v
+            x = 0.5 * (a["x"][ia] + b["x"][ib])
+            y = 0.5 * (a["y"][ia] + b["y"][ib])
+            vx = (b["x"][ib] - a["x"][ia]) / dt
+            vy = (b["y"][ib] - a["y"][ia]) / dt
             xp = 0.5 * (float(a["x_plate"]) + float(b["x_plate"]))
             if x_start is None:
                 x_start = float(a["x_plate"])
-        far = x > xp + 1.5 * n
-        surface = float(np.percentile(y[far], 99.5)) - 0.5 if far.any() else float(y.max())
+        surface = bed_surface(x, y, xp, n)
         kind = np.full(x.size, MOBILE, np.int8)
         half.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 0.5 * n, v, BAND_LEVEL) - xp)
         width.append(measure.flow_front(x, y, vx, vy, kind, xp, surface - 0.5 * n, v, 0.1)
@@ -283,15 +292,12 @@ def speed_field(ax, folder: Path, sample: int, scene, title):
     gu = GrainUnits(scene.material.grain_diameter, scene.material.grain_density, scene.bed.gravity)
     n = scene.plate.depth / gu.d
     with np.load(files[i]) as a, np.load(files[i + 1]) as b:
-        xp, x, y, r, ids = float(a["x_plate"]), a["x"], a["y"], a["r"], a["ids"]
-        travel = float(b["x_plate"]) - xp
-        pos = {k: j for j, k in enumerate(b["ids"])}
-        both = np.array([k in pos for k in ids])
-        jb = np.array([pos[k] for k in ids[both]])
-        disp = np.full(len(ids), np.nan)
-        disp[both] = np.hypot(b["x"][jb] - x[both], b["y"][jb] - y[both]) / travel
-    surface = np.percentile(y[(x > xp + 1.5 * n)], 99) if np.any(x > xp + 1.5 * n) else y.max()
-    sel = (x > xp - 0.6 * n) & (x < xp + 2.4 * n) & (y > surface - 1.4 * n) & np.isfinite(disp)
+        ia, ib = matched(a, b)
+        xp = float(a["x_plate"])
+        x, y, r = a["x"][ia], a["y"][ia], a["r"][ia]
+        disp = np.hypot(b["x"][ib] - x, b["y"][ib] - y) / (float(b["x_plate"]) - xp)
+    surface = bed_surface(x, y, xp, n)
+    sel = (x > xp - 0.6 * n) & (x < xp + 2.4 * n) & (y > surface - 1.4 * n)
     sc = ax.scatter((x[sel] - xp) / n, (y[sel] - surface) / n, s=(r[sel] * 72 * 2.0 / n) ** 2,
                     c=np.clip(disp[sel], 0, 1.2), cmap="viridis", vmin=0, vmax=1.2, linewidths=0)
     thick = scene.plate.thickness / scene.plate.depth
