@@ -160,10 +160,10 @@ def test_fem_mesh_convergence_checkpoints_continue_a_study(tmp_path):
 
 def test_dem_band_cycle_quick_dense_bed_dilates_and_loose_bed_compacts(tmp_path):
     """Both beds of the DEM band-cycle study on an 8-grain plate, with the wedge and the FEM beside them:
-    each run finishes its 1.5 d of drag, the
-    bed settled without friction is the denser and dilates where the plate passed (ΔA/A_P > 0, the
-    paper's sign above φc) while the one settled with friction 1 compacts, and the running mean over
-    0.1 d takes out much of the grain-scale rattling (σ_F smoothed < 0.7 σ_F raw; 0.51 and 0.40 when written)."""
+    each run finishes its 1.5 d of drag; the bed settled without friction is the denser and dilates where
+    the plate passed (ΔA/A_P > 0, the paper's sign above φc) while the one settled with friction 1
+    compacts; and the running mean over 0.1 d takes out much of the grain-scale rattling (σ_F smoothed
+    < 0.7 σ_F raw over 0.5–1.5 d; 0.56 and 0.38 when written)."""
     start = time.time()
     run_script("validation/dem_band_cycle.py", "--quick", "--continuum", "--out", str(tmp_path), timeout=900)
     doc = fresh_json(FIG / "dem_band_cycle_quick.json", start)
