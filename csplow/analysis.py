@@ -216,6 +216,25 @@ def running_mean(x, F, window: float) -> np.ndarray:
     return (c[hi] - c[lo]) / (hi - lo)
 
 
+def autocorrelation(F) -> np.ndarray | None:
+    """The autocorrelation of F − mean at lags 0 … n/2 − 1 samples, 1 at lag 0 (None for a constant F).
+    The biased estimate (sums over the overlap, not averages) keeps |ac| ≤ 1 and damps long lags.
+
+    A cosine of period 50 samples over 400: at half a period −(1 − 25/400), at one period 1 − 50/400:
+
+    >>> ac = autocorrelation(np.cos(np.arange(400) * 2 * np.pi / 50))
+    >>> round(float(ac[25]), 4), round(float(ac[50]), 4)
+    (-0.9375, 0.875)
+    """
+    f = np.asarray(F, float) - np.mean(F)
+    if not np.any(f):
+        return None
+    n = f.size
+    spec = np.fft.rfft(f, 2 * n)
+    ac = np.fft.irfft(spec * np.conj(spec))[: n // 2]
+    return ac / ac[0]
+
+
 def dominant_period(x, F_D) -> tuple[float | None, float | None]:
     """(period, peak): the displacement lag of the highest maximum of the autocorrelation of F_D − mean
     beyond its first zero, within the first half of the record, and that maximum's height. A periodic
@@ -229,15 +248,9 @@ def dominant_period(x, F_D) -> tuple[float | None, float | None]:
     (0.5, True)
     """
     x = _displacement(x)
-    f = _as_record("F_D", F_D, x.size)
-    f = f - f.mean()
-    n = f.size
-    if not np.any(f):
+    ac = autocorrelation(_as_record("F_D", F_D, x.size))
+    if ac is None:
         return None, None
-    spec = np.fft.rfft(f, 2 * n)
-    ac = np.fft.irfft(spec * np.conj(spec))[: n // 2]
-    ac /= ac[0]
-    # the biased estimate (sums over the overlap, not averages) keeps |ac| <= 1 and damps long lags
     zero = np.flatnonzero(ac <= 0)
     if zero.size == 0:
         return None, None

@@ -55,6 +55,11 @@ WINDOW_FROM_D = 2.0       # the measures are taken over x >= this (d): the heap 
 BAND_LEVEL = 0.5          # the snapshot fronts: where the grains' mean speed falls below this fraction of v
 
 
+def force_scale(scene, phi0: float) -> float:
+    """ρ g W d² (N) with the bed's own bulk density ρ = φ0 ρ_s, the scale of every force here."""
+    return phi0 * scene.material.grain_density * scene.bed.gravity * scene.plate.width * scene.plate.depth**2
+
+
 def scene_for(prep_friction: float, quick: bool):
     """The shipped dem-plow scene with a plate 32 grains deep (8 in --quick), sized as DESIGN §4 asks."""
     from csplow.scene import load_scene
@@ -124,7 +129,7 @@ def measure(rec: dict, scene, phi0: float, phi_c: float, quick: bool = False) ->
         keep = np.ones(rec["x"].size, bool)
     rec = {k: v[keep] for k, v in rec.items() if isinstance(v, np.ndarray) and v.shape == keep.shape}
     x, F = rec["x"], rec["F_x"]
-    scale = phi0 * scene.material.grain_density * scene.bed.gravity * scene.plate.width * d**2
+    scale = force_scale(scene, phi0)
     F_D = analysis.drag_force(x, F)
     F_s = analysis.running_mean(x, F_D, SMOOTH_D * d)
     dL, n_cross = analysis.oscillation_length(x, F_D)
@@ -324,7 +329,7 @@ def figure(rows, path):
     colours = {0: "C3", 1: "C0"}
     for i, (row, rec, scene) in enumerate(rows):
         d = scene.plate.depth
-        scale = row["phi0"] * scene.material.grain_density * scene.bed.gravity * scene.plate.width * d**2
+        scale = force_scale(scene, row["phi0"])
         x = rec["x"] / d
         F_D = analysis.drag_force(rec["x"], rec["F_x"])
         lab = f"φ0 − φc = {row['phi0_minus_phi_c']:+.3f}"
@@ -366,16 +371,14 @@ def figure(rows, path):
     p_lo = np.inf
     for i, (r, rc, sn) in enumerate(rows):
         d = sn.plate.depth
-        scale = r["phi0"] * sn.material.grain_density * sn.bed.gravity * sn.plate.width * d**2
+        scale = force_scale(sn, r["phi0"])
         w = (rc["x"] >= r["window_over_d"][0] * d)                   # the table's window
         F_D = analysis.drag_force(rc["x"][w], rc["F_x"][w]) / scale
         lam, P = force_spectrum(rc["x"][w] / d, F_D)
         c = colours.get(i, f"C{i + 2}")
         axP.loglog(lam, P, "o-", color=c, ms=3, lw=1, label=f"φ0 − φc = {r['phi0_minus_phi_c']:+.3f}")
-        f = analysis.running_mean(rc["x"][w], F_D, SMOOTH_D * d)
-        f = f - f.mean()
-        ac = np.correlate(f, f, "full")[f.size - 1:][: f.size // 2]
-        axA.plot(np.arange(ac.size) * np.median(np.diff(rc["x"])) / d, ac / ac[0], color=c, lw=1.2)
+        ac = analysis.autocorrelation(analysis.running_mean(rc["x"][w], F_D, SMOOTH_D * d))
+        axA.plot(np.arange(ac.size) * np.median(np.diff(rc["x"])) / d, ac, color=c, lw=1.2)
         visible = lam >= 0.5 * DG / d
         p_lo = min(p_lo, float(P[visible].min()))
     grain = DG / dense[2].plate.depth
