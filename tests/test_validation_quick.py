@@ -5,6 +5,7 @@ numbers it exists to produce: finite, and written by this run. The variant studi
 test_validation_variants_quick.py, a file of their own so that the two halves run on two workers.
 """
 
+import json
 import math
 import os
 import subprocess
@@ -202,3 +203,40 @@ def test_dem_band_cycle_quick_dense_bed_dilates_and_loose_bed_compacts(tmp_path)
     assert cont[("wedge", 0.0)]["sigma_F_over_rho_g_W_d2"] > 5 * cont[("wedge", 1.0)]["sigma_F_over_rho_g_W_d2"]
     assert cont[("fem", 0.0)]["delta_A_over_AP"] > cont[("fem", 1.0)]["delta_A_over_AP"]
     assert all(m["mean_F_over_rho_g_W_d2"] > 0.5 for m in cont.values())
+
+
+def test_band_width_dem_fem_quick_nonlocal_band_has_its_own_width(tmp_path):
+    """The nonlocal FEM on the DEM band-cycle scene (8-grain plate) at both DEM beds' φ0: on the two
+    levels h = 0.14 and 0.1 d the band's width is set by the law's length, not the mesh (w_x within 5 %
+    between the levels, and several elements wide), and the mean force within 2 %; the DEM's numbers are
+    carried through unchanged."""
+    # a copy of the DEM's quick study: the DEM's own quick test may rewrite it meanwhile
+    dem_json = tmp_path / "dem_band_cycle_quick.json"
+    dem_json.write_text((FIG / "dem_band_cycle_quick.json").read_text())
+    start = time.time()
+    run_script("validation/band_width_dem_fem.py", "--quick", "--dem", str(dem_json), timeout=600)
+    doc = fresh_json(FIG / "band_width_dem_fem_quick.json", start)
+    dem = {r["phi0"]: r for r in json.loads(dem_json.read_text())["rows"]}
+    assert len(doc["rows"]) == len(dem) == 2
+    for row in doc["rows"]:
+        assert row["dem"]["band_width_x"] == dem[row["phi0"]]["band_width_over_d_mean"]
+        coarse, fine = row["fem"]
+        assert (coarse["h"], fine["h"]) == (0.14, 0.1) and coarse["complete"] and fine["complete"]
+        assert abs(fine["band_width_x"] / coarse["band_width_x"] - 1) < 0.05, (coarse, fine)
+        assert fine["band_width_normal"] > 3 * fine["h"], fine
+        assert abs(fine["F_mean"] / coarse["F_mean"] - 1) < 0.02, (coarse, fine)
+
+
+@pytest.mark.parametrize("content, words", [
+    ("{not json", "not a readable json file"),
+    ('{"rows": [{"phi0": 0.8}]}', "not a dem_band_cycle.py study"),
+])
+def test_band_width_dem_fem_refuses_a_file_that_is_not_a_dem_study(tmp_path, content, words):
+    bad = tmp_path / "dem_band_cycle.json"
+    bad.write_text(content)
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, "validation/band_width_dem_fem.py", "--dem", str(bad), "--reuse"],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
+    assert len(errors) == 1 and words in errors[0], proc.stderr

@@ -52,7 +52,7 @@ import numpy as np
 from csplow import analysis, load_scene
 from csplow.scene import parse_assignments
 from csplow.errors import InputError, SimulationError
-from csplow.fem.band import Z_LINE, band_width, speed_profile
+from csplow.fem.band import X_MAX, Z_LINE, band_width, speed_profile
 from csplow.fem.power import power_balance
 
 import parallel  # validation/parallel.py, beside this script
@@ -78,14 +78,15 @@ class Recorder:
     elements (fem_transition.resolved_front, in the plate's frame; the lab speed ``threshold``); and the last
     speed profile."""
 
-    def __init__(self, phi_split, threshold):
+    def __init__(self, phi_split, threshold, x_max=X_MAX):
         self.phi_split = phi_split  # the dense share of the shear work counts elements denser than this
         self.threshold = threshold
+        self.x_max = x_max  # the probe line's end (d): past the fine region where a wide band reaches it
         self.steps = []
         self.profile = None
 
     def __call__(self, step):
-        xs, s = speed_profile(step.problem, step.state["u"])
+        xs, s = speed_profile(step.problem, step.state["u"], x_max=self.x_max)
         bw = band_width(xs, s, step.theta)
         dense = power_balance(step.solver, step.state, step.phi, self.phi_split)["dense_share"]
         self.steps.append({"F": float(step.info["F_x"]), "theta": float(step.theta),
@@ -127,10 +128,10 @@ def scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_ste
 
 
 def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, initial_outer=None, top=None,
-        overrides=None, checkpoints=None):
+        overrides=None, checkpoints=None, probe_to=X_MAX):
     """One run of the study. ``checkpoints``: a folder for the run's output (fields, checkpoints every
     CHECKPOINT_EVERY d); a run whose folder holds a checkpoint continues from it (``fem.resume``), with the
-    record of the uninterrupted run."""
+    record of the uninterrupted run. ``probe_to``: where the speed profile's line ends (d)."""
     from csplow.fem import run
 
     sc = scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps, initial_outer, top, overrides)
@@ -140,7 +141,7 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
     row = {"phi0": phi0, "h": h, "filter_length": filter_length if law == "filtered" else 0.0, "law": law,
            "dt": time_step}
     t0 = time.perf_counter()
-    rec = Recorder(0.5 * (phi0 + sc.material.phi_c), sc.fem.band_threshold)
+    rec = Recorder(0.5 * (phi0 + sc.material.phi_c), sc.fem.band_threshold, probe_to)
     try:
         r = run(sc, out_dir=checkpoints, on_step=parallel.reporting(rec, distance_d))
         row["error"] = None
@@ -643,6 +644,10 @@ def main(argv=None):
                     help="keep each run's fields and checkpoints (every %g d) in DIR/<law>-phi0-<phi0>-h-<h>: the same "
                          "command run again continues each unfinished run from its last checkpoint (a study that "
                          "outlasts a session), and takes the finished ones from their last" % CHECKPOINT_EVERY)
+    ap.add_argument("--probe-to", type=float, default=X_MAX, metavar="X",
+                    help="end of the line z = -d/2 along which the band is measured, in d (default %g, where the "
+                         "mesh's fine region ends; a wider band, as in a loose bed of a DEM-sized scene, needs more)"
+                         % X_MAX)
     ap.add_argument("--replot", action="store_true", help="table, orders and figure again from the stored json")
     ap.add_argument("--merge", action="append", default=[], metavar="TAG",
                     help="with --replot: take in the runs of the study --tag TAG, run with the same settings on "
@@ -657,6 +662,8 @@ def main(argv=None):
         ap.error("--merge and --compare combine stored studies; give them with --replot")
     if a.jobs < 1:
         ap.error(f"--jobs must be >= 1, got {a.jobs}")
+    if not 0.5 <= a.probe_to <= 20.0:
+        ap.error(f"--probe-to must lie in [0.5, 20] plate depths, got {a.probe_to}")
     quick = a.quick
     levels = a.levels or ([0.14, 0.1] if quick else [0.14, 0.1, 0.07, 0.05])
     try:
@@ -693,14 +700,15 @@ def main(argv=None):
         f" --levels {' '.join(f'{h:g}' for h in a.levels)}" if a.levels else "") + (
         f" --distance {a.distance:g}" if a.distance != 2.0 else "") + (
         f" --time-step {a.time_step:g}" if a.time_step != 0.1 and a.dt_per_h is None else "") + (
-        f" --dt-per-h {a.dt_per_h:g}" if a.dt_per_h is not None else "")
+        f" --dt-per-h {a.dt_per_h:g}" if a.dt_per_h is not None else "") + (
+        f" --probe-to {a.probe_to:g}" if a.probe_to != X_MAX else "")
     meta = {"mode": "quick" if quick else "default", "command": cmd, "levels": levels, "phi0": phis,
             "scene": sc0.name, "top": a.top, "overrides": overrides,
             "plate_speed": sc0.plate.speed, "froude": sc0.plate.speed / math.sqrt(sc0.bed.gravity * sc0.plate.depth), "laws": laws, "phi_c": phi_c,
             "A_dg_d": sc0.material.nonlocal_A * sc0.material.grain_diameter / sc0.plate.depth,
             "filter_length": a.filter_length, "distance_d": a.distance, "dt_d": dt, "dt_per_h": a.dt_per_h,
             "max_steps": max_steps,
-            "commit": commit, "csplow_tree_modified": dirty, "z_line_d": Z_LINE,
+            "commit": commit, "csplow_tree_modified": dirty, "z_line_d": Z_LINE, "probe_to_d": a.probe_to,
             "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
     def study_stem(tag):
         return "fem_mesh_convergence" + ("" if sc0.name == "paper-bulk" else f"_{sc0.name}") + (
@@ -734,7 +742,8 @@ def main(argv=None):
         om.setdefault("top", "fixed")
         om.setdefault("scene", "paper-bulk")
         om.setdefault("overrides", {})
-        keys = ("distance_d", "dt_d", "dt_per_h", "levels", "top", "scene", "overrides")
+        om.setdefault("probe_to_d", X_MAX)
+        keys = ("distance_d", "dt_d", "dt_per_h", "levels", "top", "scene", "overrides", "probe_to_d")
         if not all(om.get(k) == meta[k] for k in keys):
             ap.error(f"--add: {stem}.json was run with other settings ({ {k: om.get(k) for k in keys} }); "
                      f"this run: { {k: meta[k] for k in keys} }")
@@ -807,6 +816,9 @@ def merged_study(study, other, tag):
     if om.get("partial"):
         raise ValueError("its study is partial (stopped before its last run); finish it first")
     diff = [f"{k} {om.get(k)} against {meta.get(k)}" for k in MERGE_KEYS if om.get(k) != meta.get(k)]
+    # studies stored before --probe-to measured along the default line
+    if om.get("probe_to_d", X_MAX) != meta.get("probe_to_d", X_MAX):
+        diff.append(f"probe_to_d {om.get('probe_to_d', X_MAX)} against {meta.get('probe_to_d', X_MAX)}")
     if diff:
         raise ValueError("it was run with other settings: " + "; ".join(diff))
     earlier = [e for e in meta.get("merged", []) if e["tag"] == tag]
@@ -833,7 +845,7 @@ def run_cases(cases, a, max_steps, initial_outer, overrides):
     yields each row as it completes, finest meshes started first."""
     args = [(a.scene, phi0, h, law, a.filter_length, a.distance, a.time_step if a.dt_per_h is None else a.dt_per_h * h,
              max_steps, initial_outer, a.top,
-             overrides, None if a.checkpoints is None else str(Path(a.checkpoints).resolve()))
+             overrides, None if a.checkpoints is None else str(Path(a.checkpoints).resolve()), a.probe_to)
             for phi0, law, h in cases]
     if a.jobs > 1:
         args.sort(key=lambda arg: arg[2])  # finest meshes first: the longest runs start at once

@@ -1,0 +1,276 @@
+"""Is the shear band narrower above φc? The DEM at the band-cycle plate against the continuum with a length.
+
+    python validation/band_width_dem_fem.py [--quick] [--reuse] [--levels 0.1 0.07 0.05] [--jobs 2]
+        [--dem docs/figures/dem_band_cycle.json] [--checkpoints runs/band-width-dem-fem]
+
+The DEM band-cycle study (validation/dem_band_cycle.py, docs/dem.md) measured from its snapshots where the
+32-grain plate's band sits at half depth and how wide it is, in beds settled below and above φc: above φc
+the band is narrower. This script asks whether the continuum predicts that with nothing fitted to the
+drag: the FEM with the nonlocal flow rule (granular fluidity, ξ = A d_g/√|μ − μ_qs(φ)|, the scene's
+published A), the [material] block the DEM's own shear cell calibrated and the scene's moving top, at each
+DEM bed's φ0, on several mesh levels. validation/fem_mesh_convergence.py does the runs (its study
+``fem_mesh_convergence_dem-plow_band-cycle[-TAG]``, with checkpoints, so a stopped study continues);
+``--reuse`` reads that stored study instead.
+
+The band is measured on both as the DEM measures it, along the line half a plate depth below the
+undisturbed surface:
+
+* w_x, the horizontal distance over which the lab-frame speed falls from 0.9 to 0.1 of the wedge's (DEM:
+  0.9 v to 0.1 v, the grains' displacements over 4 d_g of travel, 1-d_g bins; FEM: of the speed U_in just
+  inside the band, P2 velocity probed every 0.00225 d); the FEM's width normal to the band, w_x sin θ,
+  beside it (the width docs/localisation.md converges);
+* x_½, where the speed has fallen to half, ahead of the plate (the FEM's: the mean over its record's second
+  half, as fem_mesh_convergence.py stores it);
+* ⟨F⟩/ρgWd², with ρ = φ0 ρ_s.
+
+Each is the mean over the record from the DEM's window start (x = 2 d; in --quick, the FEM record's second
+half), with the observed order over the levels and the Richardson limit
+(fem_mesh_convergence.convergence).
+
+``--quick``: the 8-grain plate of dem_band_cycle_quick.json, two levels (h = 0.14, 0.1 d), 6 steps each
+(about a minute; CI). Writes docs/figures/band_width_dem_fem[_TAG][_quick].{json,md,png}.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+FIG = REPO / "docs" / "figures"
+sys.path.insert(0, str(REPO))
+
+import dem_band_cycle  # noqa: E402  (validation/, beside this script)
+import fem_mesh_convergence  # noqa: E402
+
+LEVELS = (0.1, 0.07, 0.05)
+QUICK_LEVELS = (0.14, 0.1)
+FEM_TAG = "band-cycle"
+PROBE_TO = 3.5  # d: the loose bed's band reaches past the mesh's fine region (1.8 d), within the 4.5 d domain
+PLATE_KEYS = ("plate.depth", "plate.speed", "bed.depth", "bed.spill_height", "bed.length")
+
+
+class BadInput(Exception):
+    pass
+
+
+def dem_study(path: Path) -> dict:
+    """The DEM band-cycle study's json, checked for what this comparison reads."""
+    try:
+        doc = json.loads(Path(path).read_text())
+        rows = doc["rows"]
+        for r in rows:
+            for k in ("prep_friction", "phi0", "phi0_minus_phi_c", "band_width_over_d_mean",
+                      "snapshot_front_half_over_d_mean", "mean_F_over_rho_g_W_d2", "window_over_d"):
+                if not isinstance(r[k], (int, float, list)):
+                    raise KeyError(k)
+    except (OSError, ValueError) as e:
+        raise BadInput(f"--dem {path}: not a readable json file ({e})") from None
+    except (KeyError, TypeError) as e:
+        raise BadInput(f"--dem {path}: not a dem_band_cycle.py study with band measures (missing {e}); "
+                       "run validation/dem_band_cycle.py --collect first") from None
+    if not rows:
+        raise BadInput(f"--dem {path}: the study has no beds")
+    return doc
+
+
+def variant_tag(path: Path) -> str:
+    """'rolling0.4' for dem_band_cycle_rolling0.4.json, '' for the round disks' study."""
+    stem = Path(path).stem.removesuffix("_quick")
+    return stem.removeprefix("dem_band_cycle").lstrip("_")
+
+
+def fem_settings(doc: dict, quick: bool) -> tuple[list[str], list[float]]:
+    """The FEM study's --set values (the DEM scene's plate and bed, the variant's material) and its φ0s."""
+    extra = doc.get("scene_changes") or {}
+    scene = dem_band_cycle.scene_for(doc["rows"][0]["prep_friction"], quick, extra)
+    values = {"plate.depth": scene.plate.depth, "plate.speed": scene.plate.speed, "bed.depth": scene.bed.depth,
+              "bed.spill_height": scene.bed.spill_height, "bed.length": scene.bed.length}
+    values.update({k: v for k, v in extra.items() if k.startswith("material.")})
+    sets = [f"{k}={v!r}" for k, v in values.items()]
+    phis = sorted({round(r["phi0"], 4) for r in doc["rows"]})
+    return sets, phis
+
+
+def run_fem(sets, phis, levels, quick, tag, jobs, checkpoints):
+    argv = ["--scene", "dem-plow", "--laws", "nonlocal", "--top", "moving", "--tag", tag,
+            "--phi0", *map(str, phis), "--levels", *map(str, levels), "--distance", "1.5" if quick else "6",
+            "--probe-to", str(PROBE_TO),
+            "--jobs", str(jobs), *sum((["--set", s] for s in sets), [])]
+    if quick:
+        argv.append("--quick")
+    if checkpoints:
+        argv += ["--checkpoints", str(checkpoints)]
+    fem_mesh_convergence.main(argv)
+
+
+def fem_measures(run: dict, x_from: float) -> dict:
+    """w_x, w⊥, x_½ and ⟨F⟩ of one FEM run over x ≥ x_from (its second half where it ends before that)."""
+    x = np.asarray(run["x_d"], float)
+    if x.size == 0:
+        return {}
+    if x[-1] <= x_from:
+        x_from = 0.5 * x[-1]
+    w = np.asarray([np.nan if v is None else v for v in run["w_steps"]], float)
+    th = np.asarray(run["theta_deg"], float)
+    n = min(w.size, x.size)
+    keep = x[:n] >= x_from
+    wk, thk = w[:n][keep], th[:n][keep]
+    wx = wk / np.sin(np.radians(thk))
+    F = np.asarray(run["F"], float)[:n][keep]
+    ok = np.isfinite(wx)
+    return {"phi0": run["phi0"], "h": run["h"], "complete": run.get("complete", False), "x_from_d": float(x_from),
+            "band_width_x": float(np.mean(wx[ok])) if ok.any() else None,
+            "band_width_x_sd": float(np.std(wx[ok])) if ok.any() else None,
+            "band_width_normal": float(np.mean(wk[ok])) if ok.any() else None,
+            "measured_share": float(ok.mean()) if ok.size else 0.0,
+            "theta_deg": float(np.mean(thk)) if thk.size else None,
+            "x_half": run.get("x_band"), "F_mean": float(F.mean()) if F.size else None,
+            "cpu_s": run.get("cpu_s"), "elements": run.get("elements")}
+
+
+def compare(dem: dict, fem: dict, quick: bool) -> dict:
+    rows = []
+    for bed in sorted(dem["rows"], key=lambda r: r["phi0"]):
+        phi = round(bed["phi0"], 4)
+        x_from = 0.0 if quick else bed["window_over_d"][0]
+        levels = sorted((fem_measures(r, x_from) for r in fem["runs"] if r["phi0"] == phi and r["law"] == "nonlocal"),
+                        key=lambda m: -m["h"])
+        conv = {k: fem_mesh_convergence.convergence(levels, k)
+                for k in ("band_width_x", "band_width_normal", "x_half", "F_mean")}
+        rows.append({"prep_friction": bed["prep_friction"], "phi0": bed["phi0"],
+                     "phi0_minus_phi_c": bed["phi0_minus_phi_c"],
+                     "dem": {"band_width_x": bed["band_width_over_d_mean"],
+                             "band_width_x_sd": bed.get("band_width_over_d_sd"),
+                             "x_half": bed["snapshot_front_half_over_d_mean"],
+                             "F_mean": bed["mean_F_over_rho_g_W_d2"], "finished": bed.get("finished"),
+                             "window_over_d": bed["window_over_d"]},
+                     "fem": levels, "convergence": conv})
+    out = {"quick": quick, "fem_study": fem["meta"].get("command"), "fem_partial": fem["meta"].get("partial"),
+           "rows": rows}
+    finest = [r["fem"][-1]["band_width_x"] if r["fem"] else None for r in rows]
+    if len(rows) >= 2 and None not in (finest[0], finest[-1]):
+        out["loose_over_dense_width"] = {"dem": rows[0]["dem"]["band_width_x"] / rows[-1]["dem"]["band_width_x"],
+                                         "fem_finest": finest[0] / finest[-1]}
+    return out
+
+
+def _f(v, fmt):
+    return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+
+def markdown(doc) -> str:
+    lines = [f"DEM against the nonlocal FEM on the band-cycle scene ({'quick' if doc['quick'] else 'full'}; FEM "
+             f"study: `{doc['fem_study']}`{', still running' if doc['fem_partial'] else ''}). Lengths in plate "
+             "depths d, ahead of the plate, at half depth; ⟨F⟩ in ρgWd² with ρ = φ0 ρ_s.", "",
+             "| φ0 − φc | model | h/d | w_x (± s.d. in time) | w normal to the band | θ (°) | x_½ | ⟨F⟩ | CPU s |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in doc["rows"]:
+        d = r["dem"]
+        lines.append(f"| {r['phi0_minus_phi_c']:+.4f} | DEM{'' if d['finished'] else ' (unfinished)'} | — "
+                     f"| {_f(d['band_width_x'], '.3f')} ± {_f(d['band_width_x_sd'], '.3f')} | — | — "
+                     f"| {_f(d['x_half'], '.3f')} | {_f(d['F_mean'], '.3f')} | — |")
+        for m in r["fem"]:
+            lines.append(f"| | FEM nonlocal | {m['h']:g} | {_f(m['band_width_x'], '.3f')} ± {_f(m['band_width_x_sd'], '.3f')} "
+                         f"| {_f(m['band_width_normal'], '.3f')} | {_f(m['theta_deg'], '.1f')} | {_f(m['x_half'], '.3f')} "
+                         f"| {_f(m['F_mean'], '.3f')} | {_f(m['cpu_s'], '.0f')} |")
+    lines += ["", "Convergence of the FEM's measures over the levels (coarse → fine): successive changes, observed "
+              "orders, Richardson limit.", "",
+              "| φ0 − φc | quantity | values | changes | orders | limit |", "|---|---|---|---|---|---|"]
+    for r in doc["rows"]:
+        for k, c in r["convergence"].items():
+            lines.append(f"| {r['phi0_minus_phi_c']:+.4f} | {k} | {', '.join(_f(v, '.4f') for v in c['q'])} "
+                         f"| {', '.join(_f(v, '+.4f') for v in c['changes'])} "
+                         f"| {', '.join(_f(v, '.2f') for v in c['orders'])} | {_f(c.get('extrapolated'), '.4f')} |")
+    if "loose_over_dense_width" in doc:
+        q = doc["loose_over_dense_width"]
+        lines += ["", f"Loosest over densest bed, w_x: DEM {q['dem']:.2f}, FEM (finest level) {q['fem_finest']:.2f}."]
+    return "\n".join(lines) + "\n"
+
+
+def figure(doc, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = doc["rows"]
+    dphi = np.array([r["phi0_minus_phi_c"] for r in rows])
+    hs = sorted({m["h"] for r in rows for m in r["fem"]}, reverse=True)
+    colors = plt.cm.viridis(np.linspace(0.15, 0.85, max(len(hs), 1)))
+    fig, axes = plt.subplots(1, 3, figsize=(12.5, 3.8))
+    for ax, key, label in zip(axes, ("band_width_x", "x_half", "F_mean"),
+                              ("band width $w_x/d$ at half depth (0.9 → 0.1)", "band at half depth $x_{1/2}/d$",
+                               r"$\langle F\rangle/\rho g W d^2$")):
+        dem = np.array([np.nan if r["dem"][key] is None else r["dem"][key] for r in rows], float)
+        err = np.array([r["dem"].get("band_width_x_sd") or 0.0 for r in rows]) if key == "band_width_x" else None
+        ax.errorbar(dphi, dem, yerr=err, fmt="ks", ms=6, capsize=3, label="DEM (32-grain plate)" if not doc["quick"]
+                    else "DEM (8-grain plate)")
+        for h, c in zip(hs, colors):
+            y = [next((m[key] for m in r["fem"] if m["h"] == h), None) for r in rows]
+            y = np.array([np.nan if v is None else v for v in y], float)
+            ax.plot(dphi, y, "o-", color=c, ms=4, lw=1, label=f"FEM nonlocal, h = {h:g} d")
+        lim = np.array([r["convergence"][key].get("extrapolated", np.nan) or np.nan for r in rows], float)
+        if np.isfinite(lim).any():
+            ax.plot(dphi, lim, "*", color="tab:red", ms=10, label="FEM, Richardson limit")
+        ax.axvline(0.0, color="0.6", lw=0.8, ls=":")
+        ax.set_xlabel(r"$\phi_0-\phi_c$")
+        ax.set_ylabel(label)
+        ax.set_ylim(bottom=0)
+    axes[0].legend(fontsize=7, loc="best")
+    fig.suptitle("The band across φc: DEM against the continuum with an internal length (same scene, nothing fitted)",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="the 8-grain plate, 2 levels, 6 steps (CI)")
+    ap.add_argument("--reuse", action="store_true", help="read the stored FEM study, run nothing")
+    ap.add_argument("--levels", type=float, nargs="+", default=None, help="FEM mesh levels h/d")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--dem", type=Path, default=None,
+                    help="the DEM study (default docs/figures/dem_band_cycle[_quick].json)")
+    ap.add_argument("--checkpoints", type=Path, default=None, help="the FEM runs' checkpoint folder")
+    a = ap.parse_args(argv)
+    dem_path = a.dem or FIG / f"dem_band_cycle{'_quick' if a.quick else ''}.json"
+    try:
+        if a.jobs < 1:
+            raise BadInput(f"--jobs must be >= 1, got {a.jobs}")
+        if a.levels is not None and not all(0 < h < 1 for h in a.levels):
+            raise BadInput(f"--levels must lie in (0, 1) plate depths, got {a.levels}")
+        dem = dem_study(dem_path)
+        tag = variant_tag(dem_path)
+        fem_tag = FEM_TAG + (f"-{tag}" if tag else "")
+        sets, phis = fem_settings(dem, a.quick)
+    except BadInput as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    levels = a.levels or (QUICK_LEVELS if a.quick else LEVELS)
+    fem_json = FIG / f"fem_mesh_convergence_dem-plow_{fem_tag}{'_quick' if a.quick else ''}.json"
+    if not a.reuse:
+        run_fem(sets, phis, levels, a.quick, fem_tag, a.jobs, a.checkpoints)
+    if not fem_json.exists():
+        print(f"error: no FEM study {fem_json.name} to reuse; run without --reuse first", file=sys.stderr)
+        return 2
+    doc = compare(dem, json.loads(fem_json.read_text()), a.quick)
+    doc["dem_study"] = str(Path(dem_path).relative_to(REPO)) if Path(dem_path).resolve().is_relative_to(REPO) \
+        else str(dem_path)
+    stem = "band_width_dem_fem" + (f"_{tag}" if tag else "") + ("_quick" if a.quick else "")
+    (FIG / f"{stem}.json").write_text(json.dumps(doc, indent=1, default=float))
+    text = markdown(doc)
+    (FIG / f"{stem}.md").write_text(text)
+    figure(doc, FIG / f"{stem}.png")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
