@@ -240,3 +240,16 @@ def test_band_width_dem_fem_refuses_a_file_that_is_not_a_dem_study(tmp_path, con
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
     assert len(errors) == 1 and words in errors[0], proc.stderr
+
+
+def test_band_width_dem_fem_refuses_the_same_bed_twice(tmp_path):
+    """Studies are combined bed by bed: the same study given twice is one clear error, nothing written."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    study = str(FIG / "dem_band_cycle.json")
+    before = sorted(FIG.glob("band_width_dem_fem.*"))
+    stamps = [p.stat().st_mtime for p in before]
+    proc = subprocess.run([sys.executable, "validation/band_width_dem_fem.py", "--reuse", "--dem", study, study],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert "two beds at the same φ0" in proc.stderr, proc.stderr
+    assert [p.stat().st_mtime for p in sorted(FIG.glob("band_width_dem_fem.*"))] == stamps

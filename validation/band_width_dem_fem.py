@@ -1,7 +1,8 @@
 """Is the shear band narrower above φc? The DEM at the band-cycle plate against the continuum with a length.
 
     python validation/band_width_dem_fem.py [--quick] [--reuse] [--levels 0.1 0.07 0.05] [--jobs 2]
-        [--dem docs/figures/dem_band_cycle.json] [--checkpoints runs/band-width-dem-fem]
+        [--dem docs/figures/dem_band_cycle.json [docs/figures/dem_band_cycle_intermediate.json ...]]
+        [--checkpoints runs/band-width-dem-fem]
 
 The DEM band-cycle study (validation/dem_band_cycle.py, docs/dem.md) measured from its snapshots where the
 32-grain plate's band sits at half depth and how wide it is, in beds settled below and above φc: above φc
@@ -57,6 +58,20 @@ PLATE_KEYS = ("plate.depth", "plate.speed", "bed.depth", "bed.spill_height", "be
 
 class BadInput(Exception):
     pass
+
+
+def dem_studies(paths) -> dict:
+    """The beds of one or more DEM band-cycle studies of one scene (another bed settled later has its own
+    json: dem_band_cycle.py --collect --tag), as one study."""
+    docs = [dem_study(p) for p in paths]
+    changes = [d.get("scene_changes") or {} for d in docs]
+    if any(c != changes[0] for c in changes[1:]) or len({bool(d.get("quick")) for d in docs}) > 1:
+        raise BadInput(f"--dem {' '.join(map(str, paths))}: the studies were run on other scenes "
+                       "(scene changes or --quick differ); compare one scene at a time")
+    rows = [r for d in docs for r in d["rows"]]
+    if len({round(r["phi0"], 4) for r in rows}) < len(rows):
+        raise BadInput(f"--dem {' '.join(map(str, paths))}: two beds at the same φ0; give each study once")
+    return {**docs[0], "rows": rows}
 
 
 def dem_study(path: Path) -> dict:
@@ -236,18 +251,19 @@ def main(argv=None):
     ap.add_argument("--reuse", action="store_true", help="read the stored FEM study, run nothing")
     ap.add_argument("--levels", type=float, nargs="+", default=None, help="FEM mesh levels h/d")
     ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--dem", type=Path, default=None,
-                    help="the DEM study (default docs/figures/dem_band_cycle[_quick].json)")
+    ap.add_argument("--dem", type=Path, nargs="+", default=None,
+                    help="the DEM studies of one scene (default docs/figures/dem_band_cycle[_quick].json); "
+                         "the first names the outputs")
     ap.add_argument("--checkpoints", type=Path, default=None, help="the FEM runs' checkpoint folder")
     a = ap.parse_args(argv)
-    dem_path = a.dem or FIG / f"dem_band_cycle{'_quick' if a.quick else ''}.json"
+    dem_paths = a.dem or [FIG / f"dem_band_cycle{'_quick' if a.quick else ''}.json"]
     try:
         if a.jobs < 1:
             raise BadInput(f"--jobs must be >= 1, got {a.jobs}")
         if a.levels is not None and not all(0 < h < 1 for h in a.levels):
             raise BadInput(f"--levels must lie in (0, 1) plate depths, got {a.levels}")
-        dem = dem_study(dem_path)
-        tag = variant_tag(dem_path)
+        dem = dem_studies(dem_paths)
+        tag = variant_tag(dem_paths[0])
         fem_tag = FEM_TAG + (f"-{tag}" if tag else "")
         sets, phis = fem_settings(dem, a.quick)
     except BadInput as e:
@@ -261,8 +277,8 @@ def main(argv=None):
         print(f"error: no FEM study {fem_json.name} to reuse; run without --reuse first", file=sys.stderr)
         return 2
     doc = compare(dem, json.loads(fem_json.read_text()), a.quick)
-    doc["dem_study"] = str(Path(dem_path).relative_to(REPO)) if Path(dem_path).resolve().is_relative_to(REPO) \
-        else str(dem_path)
+    doc["dem_studies"] = [str(Path(p).resolve().relative_to(REPO)) if Path(p).resolve().is_relative_to(REPO)
+                          else str(p) for p in dem_paths]
     stem = "band_width_dem_fem" + (f"_{tag}" if tag else "") + ("_quick" if a.quick else "")
     (FIG / f"{stem}.json").write_text(json.dumps(doc, indent=1, default=float))
     text = markdown(doc)
