@@ -2,7 +2,7 @@
 
     python validation/band_width_dem_fem.py [--quick] [--reuse] [--levels 0.1 0.07 0.05] [--jobs 2]
         [--dem docs/figures/dem_band_cycle.json [docs/figures/dem_band_cycle_intermediate.json ...]]
-        [--checkpoints runs/band-width-dem-fem]
+        [--checkpoints runs/band-width-dem-fem] [--scan material.nonlocal_A=0.24,0.96 --scan-level 0.05]
 
 The DEM band-cycle study (validation/dem_band_cycle.py, docs/dem.md) measured from its snapshots where the
 32-grain plate's band sits at half depth and how wide it is, in beds settled below and above φc: above φc
@@ -27,6 +27,11 @@ undisturbed surface:
 Each is the mean over the record from the DEM's window start (x = 2 d; in --quick, the FEM record's second
 half), with the observed order over the levels and the Richardson limit
 (fem_mesh_convergence.convergence).
+
+``--scan KEY=V1,V2,...`` (repeatable) runs the FEM again on one level (``--scan-level``) with one scene
+value changed at a time, at the same beds: what the band's width and the loose-to-dense contrast owe to
+that parameter (the nonlocal amplitude A, the dilatancy K). A scan is a diagnostic beside the prediction,
+not a fit: the prediction is the unchanged scene's.
 
 ``--quick``: the 8-grain plate of dem_band_cycle_quick.json, two levels (h = 0.14, 0.1 d), 6 steps each
 (about a minute; CI). Writes docs/figures/band_width_dem_fem[_TAG][_quick].{json,md,png}.
@@ -112,6 +117,31 @@ def fem_settings(doc: dict, quick: bool) -> tuple[list[str], list[float]]:
     return sets, phis
 
 
+def scans(items) -> list[tuple[str, list]]:
+    """``--scan KEY=V1,V2`` strings as (key, [values]), each value checked against the scene's schema."""
+    from csplow.errors import InputError
+    from csplow.scene import load_scene, parse_assignments
+
+    out = []
+    for item in items:
+        key, sep, text = item.partition("=")
+        values = [v.strip() for v in text.split(",") if v.strip()]
+        if not sep or not key.strip() or not values:
+            raise BadInput(f"--scan {item!r}: expected KEY=V1,V2,..., e.g. --scan material.nonlocal_A=0.24,0.96")
+        try:
+            parsed = [parse_assignments([f"{key.strip()}={v}"])[key.strip()] for v in values]
+            for v in parsed:
+                load_scene("dem-plow").with_values({key.strip(): v})
+        except InputError as e:
+            raise BadInput(f"--scan {item!r}: {e}") from None
+        out.append((key.strip(), parsed))
+    return out
+
+
+def scan_tag(fem_tag, key, value):
+    return f"{fem_tag}-{key.split('.')[-1]}-{value:g}" if isinstance(value, float) else f"{fem_tag}-{key.split('.')[-1]}-{value}"
+
+
 def run_fem(sets, phis, levels, quick, tag, jobs, checkpoints):
     argv = ["--scene", "dem-plow", "--laws", "nonlocal", "--top", "moving", "--tag", tag,
             "--phi0", *map(str, phis), "--levels", *map(str, levels), "--distance", "1.5" if quick else "6",
@@ -175,6 +205,24 @@ def compare(dem: dict, fem: dict, quick: bool) -> dict:
     return out
 
 
+def scan_rows(dem: dict, scan_list, fem_tag: str, level: float, quick: bool) -> list[dict]:
+    """Each scanned value's FEM at each bed, measured as the prediction is (one level)."""
+    rows = []
+    for key, values in scan_list:
+        for value in values:
+            path = FIG / f"fem_mesh_convergence_dem-plow_{scan_tag(fem_tag, key, value)}{'_quick' if quick else ''}.json"
+            if not path.exists():
+                continue
+            runs = json.loads(path.read_text())["runs"]
+            for bed in sorted(dem["rows"], key=lambda r: r["phi0"]):
+                x_from = 0.0 if quick else bed["window_over_d"][0]
+                for r in runs:
+                    if r["phi0"] == round(bed["phi0"], 4) and r["h"] == level:
+                        rows.append({"key": key, "value": value, "phi0_minus_phi_c": bed["phi0_minus_phi_c"],
+                                     **fem_measures(r, x_from)})
+    return rows
+
+
 def _f(v, fmt):
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
 
@@ -202,6 +250,13 @@ def markdown(doc) -> str:
             lines.append(f"| {r['phi0_minus_phi_c']:+.4f} | {k} | {', '.join(_f(v, '.4f') for v in c['q'])} "
                          f"| {', '.join(_f(v, '+.4f') for v in c['changes'])} "
                          f"| {', '.join(_f(v, '.2f') for v in c['orders'])} | {_f(c.get('extrapolated'), '.4f')} |")
+    if doc.get("scans"):
+        lines += ["", f"Scans (one value changed, h = {doc['scan_level']:g} d; a diagnostic, not the prediction):", "",
+                  "| changed | φ0 − φc | w_x | w normal | θ (°) | x_½ | ⟨F⟩ |", "|---|---|---|---|---|---|---|"]
+        for m in doc["scans"]:
+            lines.append(f"| {m['key']} = {m['value']:g} | {m['phi0_minus_phi_c']:+.4f} | {_f(m['band_width_x'], '.3f')} "
+                         f"| {_f(m['band_width_normal'], '.3f')} | {_f(m['theta_deg'], '.1f')} | {_f(m['x_half'], '.3f')} "
+                         f"| {_f(m['F_mean'], '.3f')} |")
     if "loose_over_dense_width" in doc:
         q = doc["loose_over_dense_width"]
         lines += ["", f"Loosest over densest bed, w_x: DEM {q['dem']:.2f}, FEM (finest level) {q['fem_finest']:.2f}."]
@@ -230,6 +285,12 @@ def figure(doc, path):
             y = [next((m[key] for m in r["fem"] if m["h"] == h), None) for r in rows]
             y = np.array([np.nan if v is None else v for v in y], float)
             ax.plot(dphi, y, "o-", color=c, ms=4, lw=1, label=f"FEM nonlocal, h = {h:g} d")
+        for (k, v), mk in zip(sorted({(m["key"], m["value"]) for m in doc.get("scans", [])}), "v^<>dp"):
+            pts = sorted((m["phi0_minus_phi_c"], m[key]) for m in doc["scans"] if (m["key"], m["value"]) == (k, v)
+                         and m[key] is not None)
+            if pts:
+                ax.plot(*zip(*pts), mk + "--", color="0.45", ms=5, lw=0.8,
+                        label=f"FEM, {k.split('.')[-1]} = {v:g} (h = {doc['scan_level']:g} d)")
         lim = np.array([r["convergence"][key].get("extrapolated", np.nan) or np.nan for r in rows], float)
         if np.isfinite(lim).any():
             ax.plot(dphi, lim, "*", color="tab:red", ms=10, label="FEM, Richardson limit")
@@ -255,6 +316,9 @@ def main(argv=None):
                     help="the DEM studies of one scene (default docs/figures/dem_band_cycle[_quick].json); "
                          "the first names the outputs")
     ap.add_argument("--checkpoints", type=Path, default=None, help="the FEM runs' checkpoint folder")
+    ap.add_argument("--scan", action="append", default=[], metavar="KEY=V1,V2",
+                    help="run the FEM again with KEY at each value, on --scan-level (a diagnostic; repeatable)")
+    ap.add_argument("--scan-level", type=float, default=None, help="the scans' mesh level h/d (default: the finest)")
     a = ap.parse_args(argv)
     dem_paths = a.dem or [FIG / f"dem_band_cycle{'_quick' if a.quick else ''}.json"]
     try:
@@ -266,17 +330,25 @@ def main(argv=None):
         tag = variant_tag(dem_paths[0])
         fem_tag = FEM_TAG + (f"-{tag}" if tag else "")
         sets, phis = fem_settings(dem, a.quick)
+        scan_list = scans(a.scan)
     except BadInput as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     levels = a.levels or (QUICK_LEVELS if a.quick else LEVELS)
     fem_json = FIG / f"fem_mesh_convergence_dem-plow_{fem_tag}{'_quick' if a.quick else ''}.json"
+    scan_level = a.scan_level or min(levels)
     if not a.reuse:
         run_fem(sets, phis, levels, a.quick, fem_tag, a.jobs, a.checkpoints)
+        for key, values in scan_list:
+            for value in values:
+                run_fem(sets + [f"{key}={value!r}"], phis, [scan_level], a.quick, scan_tag(fem_tag, key, value),
+                        a.jobs, a.checkpoints)
     if not fem_json.exists():
         print(f"error: no FEM study {fem_json.name} to reuse; run without --reuse first", file=sys.stderr)
         return 2
     doc = compare(dem, json.loads(fem_json.read_text()), a.quick)
+    doc["scan_level"] = scan_level
+    doc["scans"] = scan_rows(dem, scan_list, fem_tag, scan_level, a.quick)
     doc["dem_studies"] = [str(Path(p).resolve().relative_to(REPO)) if Path(p).resolve().is_relative_to(REPO)
                           else str(p) for p in dem_paths]
     stem = "band_width_dem_fem" + (f"_{tag}" if tag else "") + ("_quick" if a.quick else "")
