@@ -16,17 +16,16 @@ DEM bed's φ0, on several mesh levels. validation/fem_mesh_convergence.py does t
 The band is measured on both as the DEM measures it, along the line half a plate depth below the
 undisturbed surface:
 
-* w_x, the horizontal distance over which the lab-frame speed falls from 0.9 to 0.1 of the wedge's (DEM:
-  0.9 v to 0.1 v, the grains' displacements over 4 d_g of travel, 1-d_g bins; FEM: of the speed U_in just
-  inside the band, P2 velocity probed every 0.00225 d); the FEM's width normal to the band, w_x sin θ,
-  beside it (the width docs/localisation.md converges);
-* x_½, where the speed has fallen to half, ahead of the plate (the FEM's: the mean over its record's second
-  half, as fem_mesh_convergence.py stores it);
-* ⟨F⟩/ρgWd², with ρ = φ0 ρ_s.
+* w_x, the horizontal distance from where the lab-frame speed first falls below 0.9 v to where it first
+  falls below 0.1 v (DEM: the grains' displacements over 4 d_g of travel in 1-d_g bins, averaged over the
+  snapshots of x = 2–6 d; FEM: the P2 velocity at the end of the drag, probed every 0.0175 d, its band
+  being steady: the s.d. in time of its per-step width is given beside it);
+* x_½, where the speed first falls below v/2, ahead of the plate;
+* the FEM's width normal to the band, the mean over x ≥ 2 d of the convergence study's per-step width (from
+  0.9 to 0.1 of the wedge's speed, times sin θ; docs/localisation.md);
+* ⟨F⟩/ρgWd², with ρ = φ0 ρ_s, over x ≥ 2 d (in --quick, the FEM record's second half).
 
-Each is the mean over the record from the DEM's window start (x = 2 d; in --quick, the FEM record's second
-half), with the observed order over the levels and the Richardson limit
-(fem_mesh_convergence.convergence).
+With the observed orders over the levels and the Richardson limits (fem_mesh_convergence.convergence).
 
 ``--scan KEY=V1,V2,...`` (repeatable) runs the FEM again on one level (``--scan-level``) with one scene
 value changed at a time, at the same beds: what the band's width and the loose-to-dense contrast owe to
@@ -154,8 +153,28 @@ def run_fem(sets, phis, levels, quick, tag, jobs, checkpoints):
     fem_mesh_convergence.main(argv)
 
 
+def first_below(xs, s, level):
+    """x where the speed s(x) first falls below ``level`` (linear between samples), as the DEM's
+    csplow.dem.measure.flow_front takes its first slow bin; None if it never does.
+
+    >>> first_below(np.array([0.0, 1.0, 2.0]), np.array([1.0, 0.8, 0.0]), 0.4)
+    1.5
+    """
+    i = int(np.argmax(s < level))
+    if not s[i] < level:
+        return None
+    if i == 0:
+        return float(xs[0])
+    return float(xs[i - 1] + (s[i - 1] - level) * (xs[i] - xs[i - 1]) / (s[i - 1] - s[i]))
+
+
 def fem_measures(run: dict, x_from: float) -> dict:
-    """w_x, w⊥, x_½ and ⟨F⟩ of one FEM run over x ≥ x_from (its second half where it ends before that)."""
+    """One FEM run's band as the DEM measures it, from the speed profile along z = −d/2 at the end of the run
+    (the nonlocal band is steady: the per-step width's s.d. over x ≥ x_from, beside it, says how steady):
+    w_x from where the lab speed first falls below 0.9 v to where it first falls below 0.1 v, and x_½ where
+    it first falls below v/2. Also the convergence study's width normal to the band (the per-step mean
+    over x ≥ x_from, relative to the wedge's speed U_in) and ⟨F⟩ over x ≥ x_from (the record's second
+    half where it ends before x_from)."""
     x = np.asarray(run["x_d"], float)
     if x.size == 0:
         return {}
@@ -166,16 +185,19 @@ def fem_measures(run: dict, x_from: float) -> dict:
     n = min(w.size, x.size)
     keep = x[:n] >= x_from
     wk, thk = w[:n][keep], th[:n][keep]
-    wx = wk / np.sin(np.radians(thk))
     F = np.asarray(run["F"], float)[:n][keep]
-    ok = np.isfinite(wx)
+    ok = np.isfinite(wk)
+    x90 = x10 = x50 = None
+    if run.get("profile"):
+        xs, sp = np.asarray(run["profile"]["x_d"], float), np.asarray(run["profile"]["s"], float)
+        x90, x50, x10 = (first_below(xs, sp, lv) for lv in (0.9, 0.5, 0.1))
     return {"phi0": run["phi0"], "h": run["h"], "complete": run.get("complete", False), "x_from_d": float(x_from),
-            "band_width_x": float(np.mean(wx[ok])) if ok.any() else None,
-            "band_width_x_sd": float(np.std(wx[ok])) if ok.any() else None,
+            "band_width_x": None if None in (x90, x10) else x10 - x90, "x_half": x50,
+            "band_width_x_steps_sd": float(np.std(wk[ok] / np.sin(np.radians(thk[ok])))) if ok.any() else None,
             "band_width_normal": float(np.mean(wk[ok])) if ok.any() else None,
             "measured_share": float(ok.mean()) if ok.size else 0.0,
             "theta_deg": float(np.mean(thk)) if thk.size else None,
-            "x_half": run.get("x_band"), "F_mean": float(F.mean()) if F.size else None,
+            "F_mean": float(F.mean()) if F.size else None,
             "cpu_s": run.get("cpu_s"), "elements": run.get("elements")}
 
 
@@ -239,7 +261,7 @@ def markdown(doc) -> str:
                      f"| {_f(d['band_width_x'], '.3f')} ± {_f(d['band_width_x_sd'], '.3f')} | — | — "
                      f"| {_f(d['x_half'], '.3f')} | {_f(d['F_mean'], '.3f')} | — |")
         for m in r["fem"]:
-            lines.append(f"| | FEM nonlocal | {m['h']:g} | {_f(m['band_width_x'], '.3f')} ± {_f(m['band_width_x_sd'], '.3f')} "
+            lines.append(f"| | FEM nonlocal | {m['h']:g} | {_f(m['band_width_x'], '.3f')} ± {_f(m['band_width_x_steps_sd'], '.3f')} "
                          f"| {_f(m['band_width_normal'], '.3f')} | {_f(m['theta_deg'], '.1f')} | {_f(m['x_half'], '.3f')} "
                          f"| {_f(m['F_mean'], '.3f')} | {_f(m['cpu_s'], '.0f')} |")
     lines += ["", "Convergence of the FEM's measures over the levels (coarse → fine): successive changes, observed "
@@ -279,6 +301,7 @@ def figure(doc, path):
                                r"$\langle F\rangle/\rho g W d^2$")):
         dem = np.array([np.nan if r["dem"][key] is None else r["dem"][key] for r in rows], float)
         err = np.array([r["dem"].get("band_width_x_sd") or 0.0 for r in rows]) if key == "band_width_x" else None
+        # the DEM's s.d. is that of its snapshots in time; the FEM's steady band has none to speak of
         ax.errorbar(dphi, dem, yerr=err, fmt="ks", ms=6, capsize=3, label="DEM (32-grain plate)" if not doc["quick"]
                     else "DEM (8-grain plate)")
         for h, c in zip(hs, colors):
