@@ -57,11 +57,10 @@ LEVELS = (0.1, 0.07, 0.05)
 QUICK_LEVELS = (0.14, 0.1)
 FEM_TAG = "band-cycle"
 PROBE_TO = 3.5  # d: the loose bed's band reaches past the mesh's fine region (1.8 d), within the 4.5 d domain
-PLATE_KEYS = ("plate.depth", "plate.speed", "bed.depth", "bed.spill_height", "bed.length")
 
 
 class BadInput(Exception):
-    pass
+    """A --dem, --levels, --jobs or --scan value this study cannot use: one error line, exit 2."""
 
 
 def dem_studies(paths) -> dict:
@@ -138,7 +137,9 @@ def scans(items) -> list[tuple[str, list]]:
 
 
 def scan_tag(fem_tag, key, value):
-    return f"{fem_tag}-{key.split('.')[-1]}-{value:g}" if isinstance(value, float) else f"{fem_tag}-{key.split('.')[-1]}-{value}"
+    """The scanned FEM study's tag, e.g. band-cycle-nonlocal_A-0.24."""
+    text = format(value, "g") if isinstance(value, (int, float)) else str(value)
+    return f"{fem_tag}-{key.split('.')[-1]}-{text}"
 
 
 def run_fem(sets, phis, levels, quick, tag, jobs, checkpoints):
