@@ -56,6 +56,7 @@ import fem_mesh_convergence  # noqa: E402
 LEVELS = (0.1, 0.07, 0.05)
 QUICK_LEVELS = (0.14, 0.1)
 FEM_TAG = "band-cycle"
+MIN_ORDER = 0.5  # the lowest observed order taken as convergence: below it no Richardson limit is given
 PROBE_TO = 3.5  # d: the loose bed's band reaches past the mesh's fine region (1.8 d), within the 4.5 d domain
 
 
@@ -211,6 +212,10 @@ def compare(dem: dict, fem: dict, quick: bool) -> dict:
                         key=lambda m: -m["h"])
         conv = {k: fem_mesh_convergence.convergence(levels, k)
                 for k in ("band_width_x", "band_width_normal", "x_half", "F_mean")}
+        for c in conv.values():
+            # an order below MIN_ORDER is no asymptotic range: its extrapolation would be a guess
+            if c.get("extrapolated") is not None and not (c["orders"] and (c["orders"][-1] or 0) >= MIN_ORDER):
+                c["extrapolated"] = None
         rows.append({"prep_friction": bed["prep_friction"], "phi0": bed["phi0"],
                      "phi0_minus_phi_c": bed["phi0_minus_phi_c"],
                      "dem": {"band_width_x": bed["band_width_over_d_mean"],
@@ -221,10 +226,13 @@ def compare(dem: dict, fem: dict, quick: bool) -> dict:
                      "fem": levels, "convergence": conv})
     out = {"quick": quick, "fem_study": fem["meta"].get("command"), "fem_partial": fem["meta"].get("partial"),
            "rows": rows}
-    finest = [r["fem"][-1]["band_width_x"] if r["fem"] else None for r in rows]
-    if len(rows) >= 2 and None not in (finest[0], finest[-1]):
-        out["loose_over_dense_width"] = {"dem": rows[0]["dem"]["band_width_x"] / rows[-1]["dem"]["band_width_x"],
-                                         "fem_finest": finest[0] / finest[-1]}
+    if len(rows) >= 2:
+        loose, dense = rows[0], rows[-1]
+        by_h = {m["h"]: m["band_width_x"] for m in dense["fem"]}
+        out["loose_over_dense_width"] = {
+            "dem": loose["dem"]["band_width_x"] / dense["dem"]["band_width_x"],
+            "fem_by_level": [[m["h"], m["band_width_x"] / by_h[m["h"]]] for m in loose["fem"]
+                             if by_h.get(m["h"]) and m["band_width_x"] is not None]}
     return out
 
 
@@ -266,7 +274,7 @@ def markdown(doc) -> str:
                          f"| {_f(m['band_width_normal'], '.3f')} | {_f(m['theta_deg'], '.1f')} | {_f(m['x_half'], '.3f')} "
                          f"| {_f(m['F_mean'], '.3f')} | {_f(m['cpu_s'], '.0f')} |")
     lines += ["", "Convergence of the FEM's measures over the levels (coarse → fine): successive changes, observed "
-              "orders, Richardson limit.", "",
+              f"orders, and the Richardson limit where the last order is at least {MIN_ORDER:g}.", "",
               "| φ0 − φc | quantity | values | changes | orders | limit |", "|---|---|---|---|---|---|"]
     for r in doc["rows"]:
         for k, c in r["convergence"].items():
@@ -282,7 +290,8 @@ def markdown(doc) -> str:
                          f"| {_f(m['F_mean'], '.3f')} |")
     if "loose_over_dense_width" in doc:
         q = doc["loose_over_dense_width"]
-        lines += ["", f"Loosest over densest bed, w_x: DEM {q['dem']:.2f}, FEM (finest level) {q['fem_finest']:.2f}."]
+        fem = ", ".join(f"{r:.3f} (h = {h:g} d)" for h, r in q["fem_by_level"])
+        lines += ["", f"Loosest over densest bed, w_x: DEM {q['dem']:.2f}; FEM {fem}."]
     return "\n".join(lines) + "\n"
 
 
