@@ -374,9 +374,9 @@ def main(argv=None):
         run_fem(sets, phis, levels, a.quick, fem_tag, a.jobs, a.checkpoints)
         for key, values in scan_list:
             for value in values:
-                tag = scan_tag(fem_tag, key, value)  # its runs' checkpoints apart: the same (φ0, h), another scene
-                run_fem(sets + [f"{key}={value!r}"], phis, [scan_level], a.quick, tag, a.jobs,
-                        a.checkpoints and a.checkpoints / tag)
+                stag = scan_tag(fem_tag, key, value)  # its runs' checkpoints apart: the same (φ0, h), another scene
+                run_fem(sets + [f"{key}={value!r}"], phis, [scan_level], a.quick, stag, a.jobs,
+                        a.checkpoints and a.checkpoints / stag)
     if not fem_json.exists():
         print(f"error: no FEM study {fem_json.name} to reuse; run without --reuse first", file=sys.stderr)
         return 2
