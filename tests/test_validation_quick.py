@@ -207,14 +207,15 @@ def test_dem_band_cycle_quick_dense_bed_dilates_and_loose_bed_compacts(tmp_path)
 
 def test_band_width_dem_fem_quick_nonlocal_band_has_its_own_width(tmp_path):
     """The nonlocal FEM on the DEM band-cycle scene (8-grain plate) at both DEM beds' φ0: on the two
-    levels h = 0.14 and 0.1 d the band's width is set by the law's length, not the mesh (w_x within 5 %
-    between the levels, and several elements wide), and the mean force within 2 %; the DEM's numbers are
-    carried through unchanged."""
+    levels h = 0.14 and 0.1 d the band's width is the law's, not the mesh's (w_x within 5 % between the
+    levels, and several elements wide), and the mean force within 2 %; with half the nonlocal amplitude
+    (--scan) the band is narrower; the DEM's numbers are carried through unchanged."""
     # a copy of the DEM's quick study: the DEM's own quick test may rewrite it meanwhile
     dem_json = tmp_path / "dem_band_cycle_quick.json"
     dem_json.write_text((FIG / "dem_band_cycle_quick.json").read_text())
     start = time.time()
-    run_script("validation/band_width_dem_fem.py", "--quick", "--dem", str(dem_json), timeout=600)
+    run_script("validation/band_width_dem_fem.py", "--quick", "--dem", str(dem_json),
+               "--scan", "material.nonlocal_A=0.24", "--scan-level", "0.1", timeout=600)
     doc = fresh_json(FIG / "band_width_dem_fem_quick.json", start)
     dem = {r["phi0"]: r for r in json.loads(dem_json.read_text())["rows"]}
     assert len(doc["rows"]) == len(dem) == 2
@@ -225,6 +226,10 @@ def test_band_width_dem_fem_quick_nonlocal_band_has_its_own_width(tmp_path):
         assert abs(fine["band_width_x"] / coarse["band_width_x"] - 1) < 0.05, (coarse, fine)
         assert fine["band_width_normal"] > 3 * fine["h"], fine
         assert abs(fine["F_mean"] / coarse["F_mean"] - 1) < 0.02, (coarse, fine)
+        # half the nonlocal amplitude, a shorter cooperative length: a narrower band at the same bed
+        half_A = [m for m in doc["scans"] if m["phi0_minus_phi_c"] == row["phi0_minus_phi_c"]]
+        assert len(half_A) == 1 and half_A[0]["value"] == 0.24
+        assert half_A[0]["band_width_normal"] < fine["band_width_normal"], (half_A, fine)
 
 
 @pytest.mark.parametrize("content, words", [
