@@ -328,6 +328,7 @@ def figure(doc, path):
         if np.isfinite(lim).any():
             ax.plot(dphi, lim, "*", color="tab:red", ms=10, label="FEM, Richardson limit")
         ax.axvline(0.0, color="0.6", lw=0.8, ls=":")
+        ax.xaxis.set_major_locator(plt.MaxNLocator(5))
         ax.set_xlabel(r"$\phi_0-\phi_c$")
         ax.set_ylabel(label)
         ax.set_ylim(bottom=0)
