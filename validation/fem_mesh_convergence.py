@@ -6,7 +6,7 @@ xi = A d_g / sqrt(|mu - mu_qs|), A = material.nonlocal_A). See docs/localisation
 
     nice python validation/fem_mesh_convergence.py [--quick] [--scene paper-bulk] [--laws local filtered nonlocal]
            [--levels 0.14 0.1 0.07 0.05] [--phi0 0.62 0.58] [--filter-length 0.2] [--distance 2.0]
-           [--time-step 0.1] [--top fixed] [--set KEY=VALUE --tag NAME] [--add] [--jobs 2] [--replot]
+           [--time-step 0.1] [--top fixed] [--set KEY=VALUE --tag NAME] [--add] [--jobs 2] [--probe-to 1.8] [--replot]
            [--replot --tag NAME --merge TAG] [--replot --tag NAME --compare TAG ...]
 
 Writes docs/figures/fem_mesh_convergence[_<scene>].{json,md,png} (no suffix for paper-bulk; --quick:
@@ -16,8 +16,8 @@ does not need the heap, and the moving top costs four times as much per step).
 Definitions (lengths in plate depths d, forces in rho g W d^2 = scene.force_scale, rho = phi0 rho_s):
 
 * band width w: along the horizontal line z = -d/2 the lab-frame speed s = |u + v e_x| (P2 velocity,
-  probed at 801 points over 0 <= x <= 1.8 d) falls from the wedge's speed U_in to 0 across the band.
-  U_in = max of s over the 0.5 d inside the outermost point where s = U_max/2. x_90 = outermost x with
+  probed at 801 points over 0 <= x <= 1.8 d, or to --probe-to X d for a band that reaches further) falls
+  from the wedge's speed U_in to 0 across the band. U_in = max of s over the 0.5 d inside the outermost point where s = U_max/2. x_90 = outermost x with
   s >= 0.9 U_in, x_10 = first x beyond x_90 with s <= 0.1 U_in (linear interpolation between probe
   points); w = (x_10 - x_90) sin(theta), i.e. the 90 %-10 % width normal to a band inclined at theta
   (the run's fitted band angle at that step). A second measure, w_slope = U_in sin(theta) / max|ds/dx|
