@@ -15,14 +15,14 @@ does not need the heap, and the moving top costs four times as much per step).
 
 Definitions (lengths in plate depths d, forces in rho g W d^2 = scene.force_scale, rho = phi0 rho_s):
 
-* band width w: along the horizontal line z = -d/2 the lab-frame speed s = |u + v e_x| (P2 velocity,
-  probed at 801 points over 0 <= x <= 1.8 d, or to --probe-to X d for a band that reaches further) falls
-  from the wedge's speed U_in to 0 across the band. U_in = max of s over the 0.5 d inside the outermost
-  point where s = U_max/2. x_90 = outermost x with s >= 0.9 U_in, x_10 = first x beyond x_90 with
-  s <= 0.1 U_in (linear interpolation between probe points); w = (x_10 - x_90) sin(theta), i.e. the 90 %-10 % width normal to a band inclined at theta
-  (the run's fitted band angle at that step). A second measure, w_slope = U_in sin(theta) / max|ds/dx|
-  (the maximum-slope width), is reported as a check. Both are measured at every step of the second
-  half of the drag and averaged.
+* band width w: along the horizontal line z = -d/2 the lab-frame speed s = |u + v e_x| (P2 velocity, probed
+  at 801 points over 0 <= x <= 1.8 d, or to --probe-to X d for a band that reaches further) falls from the
+  wedge's speed U_in to 0 across the band. U_in = max of s over the 0.5 d inside the outermost point where s
+  = U_max/2. x_90 = outermost x with s >= 0.9 U_in, x_10 = first x beyond x_90 with s <= 0.1 U_in (linear
+  interpolation between probe points); w = (x_10 - x_90) sin(theta), i.e. the 90 %-10 % width normal to a
+  band inclined at theta (the run's fitted band angle at that step). A second measure, w_slope = U_in
+  sin(theta) / max|ds/dx| (the maximum-slope width), is reported as a check. Both are measured at every step
+  of the second half of the drag and averaged.
 * mean force, sigma_F, Delta L: over the second half of the drag (plate travel >= X/2); sigma_F and
   Delta L by csplow.analysis (cubic drift removed, positive-slope crossings), on that half-record.
 * dense share: the part of the shear work of a step done in elements denser than (phi0 + phi_c)/2
