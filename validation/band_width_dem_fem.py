@@ -204,12 +204,13 @@ def fem_measures(run: dict, x_from: float) -> dict:
 
 
 def compare(dem: dict, fem: dict, quick: bool) -> dict:
+    """Each DEM bed beside the FEM at its φ0 on every level, with the FEM's convergence over the levels."""
     rows = []
     for bed in sorted(dem["rows"], key=lambda r: r["phi0"]):
         phi = round(bed["phi0"], 4)
         x_from = 0.0 if quick else bed["window_over_d"][0]
-        levels = sorted((fem_measures(r, x_from) for r in fem["runs"] if r["phi0"] == phi and r["law"] == "nonlocal"),
-                        key=lambda m: -m["h"])
+        measured = (fem_measures(r, x_from) for r in fem["runs"] if r["phi0"] == phi and r["law"] == "nonlocal")
+        levels = sorted((m for m in measured if m), key=lambda m: -m["h"])  # a run failed at its first step: none
         conv = {k: fem_mesh_convergence.convergence(levels, k)
                 for k in ("band_width_x", "band_width_normal", "x_half", "F_mean")}
         for c in conv.values():
