@@ -50,6 +50,7 @@ REPO = Path(__file__).resolve().parents[1]
 FIG = REPO / "docs" / "figures"
 sys.path.insert(0, str(REPO))
 
+from csplow.fem import band  # noqa: E402
 import dem_band_cycle  # noqa: E402  (validation/, beside this script)
 import fem_mesh_convergence  # noqa: E402
 
@@ -167,7 +168,7 @@ def first_below(xs, s, level):
         return None
     if i == 0:
         return float(xs[0])
-    return float(xs[i - 1] + (s[i - 1] - level) * (xs[i] - xs[i - 1]) / (s[i - 1] - s[i]))
+    return band._cross(xs, s, i - 1, level)  # the band-width measure's own interpolation
 
 
 def fem_measures(run: dict, x_from: float) -> dict:
