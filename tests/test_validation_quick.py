@@ -161,6 +161,16 @@ def test_fem_mesh_convergence_checkpoints_continue_a_study(tmp_path):
     assert {k: v for k, v in a.items() if k not in costs} == {k: v for k, v in b.items() if k not in costs}
 
 
+def refused_with(*args, words):
+    """Run a validation script that must refuse its input: exit 2, no traceback, one error line naming
+    ``words``."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, *args], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
+    assert len(errors) == 1 and words in errors[0], proc.stderr
+
+
 @pytest.mark.parametrize("args, words", [
     (["--material", "no/such/material.toml"], "not a readable TOML file"),
     (["--set", "dem.rolling_friction=3"], "dem.rolling_friction"),
@@ -168,13 +178,8 @@ def test_fem_mesh_convergence_checkpoints_continue_a_study(tmp_path):
 def test_dem_band_cycle_bad_variant_is_refused_before_anything_runs(tmp_path, args, words):
     """Another contact law for the band-cycle study (--set, --material) is checked before any bed is
     settled: a bad one is exit 2 with one error line naming it, and no run folder is made."""
-    env = {**os.environ, "MPLBACKEND": "Agg"}
     out = tmp_path / "runs"
-    proc = subprocess.run([sys.executable, "validation/dem_band_cycle.py", "--quick", "--out", str(out), *args],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
-    errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
-    assert len(errors) == 1 and words in errors[0], proc.stderr
+    refused_with("validation/dem_band_cycle.py", "--quick", "--out", str(out), *args, words=words)
     assert not out.exists()
 
 
@@ -239,22 +244,12 @@ def test_band_width_dem_fem_quick_nonlocal_band_has_its_own_width(tmp_path):
 def test_band_width_dem_fem_refuses_a_file_that_is_not_a_dem_study(tmp_path, content, words):
     bad = tmp_path / "dem_band_cycle.json"
     bad.write_text(content)
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    proc = subprocess.run([sys.executable, "validation/band_width_dem_fem.py", "--dem", str(bad), "--reuse"],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
-    errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
-    assert len(errors) == 1 and words in errors[0], proc.stderr
+    refused_with("validation/band_width_dem_fem.py", "--dem", str(bad), "--reuse", words=words)
 
 
 def test_band_width_dem_fem_refuses_the_same_bed_twice(tmp_path):
     """Studies are combined bed by bed: the same study given twice is one clear error, nothing written."""
-    env = {**os.environ, "MPLBACKEND": "Agg"}
     study = str(FIG / "dem_band_cycle.json")
-    before = sorted(FIG.glob("band_width_dem_fem.*"))
-    stamps = [p.stat().st_mtime for p in before]
-    proc = subprocess.run([sys.executable, "validation/band_width_dem_fem.py", "--reuse", "--dem", study, study],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
-    assert "two beds at the same φ0" in proc.stderr, proc.stderr
+    stamps = [p.stat().st_mtime for p in sorted(FIG.glob("band_width_dem_fem.*"))]
+    refused_with("validation/band_width_dem_fem.py", "--reuse", "--dem", study, study, words="two beds at the same φ0")
     assert [p.stat().st_mtime for p in sorted(FIG.glob("band_width_dem_fem.*"))] == stamps
