@@ -14,6 +14,7 @@ import time
 
 import pytest
 
+from csplow.rheology import mu_I
 from validation_scripts import FIG, ROOT, fresh_json, run_script
 
 
@@ -247,9 +248,46 @@ def test_band_width_dem_fem_refuses_a_file_that_is_not_a_dem_study(tmp_path, con
     refused_with("validation/band_width_dem_fem.py", "--dem", str(bad), "--reuse", words=words)
 
 
+@pytest.mark.parametrize("args, words", [
+    (["--set", "material.dilatancy_K=2.5"], "--set needs --tag"),
+    (["--set", "plate.depth=0.01", "--tag", "deep"], "only material.* keys"),
+    (["--set", "material.dilatancy_K=-1", "--tag", "neg"], "material.dilatancy_K"),
+])
+def test_band_width_dem_fem_refuses_a_bad_material_variant(args, words):
+    """Another material for the continuum (--set) is checked before anything runs: it needs a tag, may
+    change the material only (the DEM's scene is what it is), and must be a valid value."""
+    refused_with("validation/band_width_dem_fem.py", "--reuse", *args, words=words)
+
+
 def test_band_width_dem_fem_refuses_the_same_bed_twice(tmp_path):
     """Studies are combined bed by bed: the same study given twice is one clear error, nothing written."""
     study = str(FIG / "dem_band_cycle.json")
     stamps = [p.stat().st_mtime for p in sorted(FIG.glob("band_width_dem_fem.*"))]
     refused_with("validation/band_width_dem_fem.py", "--reuse", "--dem", study, study, words="two beds at the same φ0")
     assert [p.stat().st_mtime for p in sorted(FIG.glob("band_width_dem_fem.*"))] == stamps
+
+
+def test_dem_dilatancy_quick_dense_bed_is_stronger_and_dilates_at_the_plows_inertial_number():
+    """Start-up transients of the densest bed in a 20 × 12 shear cell: at I = 0.002 (the plow's band) the
+    bed starts above φ_eq(I) and peaks above the steady μ(I) (0.387 against 0.243 when written), and both
+    slopes are resolved (K_ψ, K_μ > 2 standard errors of the fit); --refit of the stored samples gives the
+    same slopes."""
+    start = time.time()
+    run_script("validation/dem_dilatancy.py", "--quick", timeout=300)
+    doc = fresh_json(FIG / "dem_dilatancy_quick.json", start)
+    run = next(r for r in doc["runs"] if r["I"] == 0.002)
+    f = doc["fits"]
+    mu_steady = float(mu_I(0.002, f["mu_s"], f["mu_2"], f["I0"]))
+    assert run["dphi_peak"] > 0.02 and run["mu_peak"] > mu_steady + 0.05, run
+    for key in ("K_psi", "K_mu"):
+        assert run[key] > 2 * run[key + "_err"], (key, run[key], run[key + "_err"])
+    run_script("validation/dem_dilatancy.py", "--quick", "--refit")
+    again = json.loads((FIG / "dem_dilatancy_quick.json").read_text())
+    assert again["by_I"] == doc["by_I"]
+
+
+def test_dem_dilatancy_refuses_a_file_that_is_not_a_calibration():
+    stamps = [p.stat().st_mtime for p in sorted(FIG.glob("dem_dilatancy*"))]
+    refused_with("validation/dem_dilatancy.py", "--quick", "--calibration", str(FIG / "dem_band_cycle.json"),
+                 words="not a shear-cell calibration")
+    assert [p.stat().st_mtime for p in sorted(FIG.glob("dem_dilatancy*"))] == stamps

@@ -3,6 +3,7 @@
     python validation/band_width_dem_fem.py [--quick] [--reuse] [--levels 0.1 0.07 0.05] [--jobs 2]
         [--dem docs/figures/dem_band_cycle.json [docs/figures/dem_band_cycle_intermediate.json ...]]
         [--checkpoints runs/band-width-dem-fem] [--scan material.nonlocal_A=0.24,0.96 --scan-level 0.05]
+        [--set material.dilatancy_K=2.5 --tag K-plow]
 
 The DEM band-cycle study (validation/dem_band_cycle.py, docs/dem.md) measured from its snapshots where the
 32-grain plate's band sits at half depth and how wide it is, in beds settled below and above φc: above φc
@@ -31,6 +32,11 @@ With the observed orders over the levels and the Richardson limits (fem_mesh_con
 value changed at a time, at the same beds: what the band's width and the loose-to-dense contrast owe to
 that parameter (the nonlocal amplitude A, the dilatancy K). A scan is a diagnostic beside the prediction,
 not a fit: the prediction is the unchanged scene's.
+
+``--set material.KEY=VALUE`` (repeatable, with ``--tag NAME``) changes the continuum's material for every
+run, levels and scans alike: another calibration of the same DEM material (the dilatancy slope measured at
+the plow's inertial number, validation/dem_dilatancy.py). The DEM's scene is not touched; the outputs and
+the FEM study are named after the tag.
 
 ``--quick``: the 8-grain plate of dem_band_cycle_quick.json, two levels (h = 0.14, 0.1 d), 6 steps each
 (about a minute; CI). Writes docs/figures/band_width_dem_fem[_TAG][_quick].{json,md,png}.
@@ -136,6 +142,28 @@ def scans(items) -> list[tuple[str, list]]:
             raise BadInput(f"--scan {item!r}: {e}") from None
         out.append((key.strip(), parsed))
     return out
+
+
+def material_sets(items, tag) -> list[str]:
+    """``--set material.KEY=VALUE`` strings, checked: material keys only, valid values, and a tag to name them."""
+    from csplow.errors import InputError
+    from csplow.scene import load_scene, parse_assignments
+
+    if items and not tag:
+        raise BadInput("--set needs --tag NAME: the outputs of a changed material must not replace the calibrated ones")
+    if tag and not items:
+        raise BadInput(f"--tag {tag!r} names a --set variant; give the material.KEY=VALUE it changes")
+    if tag and not all(c.isalnum() or c in "-." for c in tag):
+        raise BadInput(f"--tag {tag!r}: letters, digits, '-' and '.' only (it names files)")
+    bad = [it for it in items if not it.startswith("material.")]
+    if bad:
+        raise BadInput(f"--set {bad[0]!r}: only material.* keys (the DEM's scene is fixed; its plate and bed are "
+                       "taken from the DEM study)")
+    try:
+        load_scene("dem-plow").with_values(parse_assignments(items))
+    except InputError as e:
+        raise BadInput(f"--set: {e}") from None
+    return list(items)
 
 
 def scan_tag(fem_tag, key, value):
@@ -355,6 +383,9 @@ def main(argv=None):
     ap.add_argument("--scan", action="append", default=[], metavar="KEY=V1,V2",
                     help="run the FEM again with KEY at each value, on --scan-level (a diagnostic; repeatable)")
     ap.add_argument("--scan-level", type=float, default=None, help="the scans' mesh level h/d (default: the finest)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="material.KEY=VALUE",
+                    help="the continuum's material changed for every run (repeatable; needs --tag)")
+    ap.add_argument("--tag", default="", help="the name of the --set variant in the outputs' names")
     a = ap.parse_args(argv)
     dem_paths = a.dem or [FIG / f"dem_band_cycle{'_quick' if a.quick else ''}.json"]
     try:
@@ -363,9 +394,10 @@ def main(argv=None):
         if a.levels is not None and not all(0 < h < 1 for h in a.levels):
             raise BadInput(f"--levels must lie in (0, 1) plate depths, got {a.levels}")
         dem = dem_studies(dem_paths)
-        tag = variant_tag(dem_paths[0])
-        fem_tag = FEM_TAG + (f"-{tag}" if tag else "")
+        tag = "_".join(t for t in (variant_tag(dem_paths[0]), a.tag) if t)
+        fem_tag = FEM_TAG + (f"-{tag.replace('_', '-')}" if tag else "")
         sets, phis = fem_settings(dem, a.quick)
+        sets += material_sets(a.sets, a.tag)
         scan_list = scans(a.scan)
     except BadInput as e:
         print(f"error: {e}", file=sys.stderr)

@@ -233,6 +233,131 @@ def dilatancy_transient(mu_prep, I, phi_eq_fit, strain=3.0, n_samples=60, **cell
     return phi_s[sl] - phi_eq, tanpsi[sl]
 
 
+def startup_fits(strain, phi, mu, phi_eq, mu_eq, gamma_peak_max=0.3):
+    """The two dilatancy slopes of one start-up transient (a dense bed sheared from rest at fixed I).
+
+    The critical-state law gives the bed two things to do while it dilates towards φ_eq (docs/dem.md
+    "The dilatancy slope at the plow's inertial number"):
+
+    - **dilate**, tan ψ = K_ψ (φ − φ_eq). With φ h constant in the cell, dφ/dγ = −φ tan ψ, whose solution
+      relaxes 1/φ_eq − 1/φ as exp(−K_ψ φ_eq γ): K_ψ is fitted (with the starting φ) to the window's φ(γ)
+      after the stress peak. Integrating instead of differentiating the gap keeps the fit out of the noise
+      of d ln h/dγ;
+    - **be stronger**, μ − μ(I) = K_μ (φ − φ_eq): K_μ by least squares through the origin over the same
+      samples, against the fitted φ(γ) (the elastic loading before the peak is left out).
+
+    One K serves both in the law (μ_eff = μ(I) + tan ψ, Roux & Radjai 1998); measuring them apart
+    tests that. ``strain``, ``phi``, ``mu``: the samples of :func:`shear_run` (γ, the window's φ, τ/p).
+    Returns K_psi, K_mu with standard errors, the peak (strain, μ, φ − φ_eq) and the number of samples used.
+
+    >>> g = np.linspace(0.0, 2.0, 81)
+    >>> phi_e, K = 0.816, 6.0
+    >>> phi = phi_e / (1 - (1 - phi_e / 0.846) * np.exp(-K * phi_e * g))
+    >>> f = startup_fits(g, phi, 0.24 + 3.0 * (phi - phi_e), phi_e, 0.24)
+    >>> round(f["K_psi"], 6), round(f["K_mu"], 6)
+    (6.0, 3.0)
+    """
+    from scipy.optimize import curve_fit
+
+    g, phi, mu = (np.asarray(v, dtype=float) for v in (strain, phi, mu))
+    early = np.flatnonzero(g <= gamma_peak_max)
+    mu_s3 = np.convolve(mu, np.ones(3) / 3, mode="same")
+    i_p = int(early[np.argmax(mu_s3[early])]) if len(early) else 0
+    gs, ps, ms = g[i_p:] - g[i_p], phi[i_p:], mu[i_p:]
+
+    def relax(gamma, phi_start, K_psi):
+        return phi_eq / (1 - (1 - phi_eq / phi_start) * np.exp(-K_psi * phi_eq * gamma))
+
+    try:
+        (phi_p, K_psi), cov = curve_fit(relax, gs, ps, p0=(max(ps[0], phi_eq + 1e-3), 3.0),
+                                        bounds=([0.5, 0.0], [0.95, 200.0]))
+        K_psi_err = float(np.sqrt(cov[1, 1]))
+    except RuntimeError:
+        K_psi, K_psi_err, phi_p = float("nan"), float("nan"), float("nan")
+    # the fitted φ(γ), not the window's noisy φ, as the regressor: noise in x would bias K_μ low
+    x = relax(gs, phi_p, K_psi) - phi_eq if np.isfinite(K_psi) else ps - phi_eq
+    y = ms - mu_eq
+    K_mu = float(np.sum(x * y) / np.sum(x * x))
+    K_mu_err = float(np.sqrt(np.sum((y - K_mu * x) ** 2) / max(len(x) - 1, 1) / np.sum(x * x)))
+    return {"K_psi": float(K_psi), "K_psi_err": K_psi_err, "K_mu": K_mu, "K_mu_err": K_mu_err,
+            "gamma_peak": float(g[i_p]), "mu_peak": float(mu[i_p]), "dphi_peak": float(phi[i_p] - phi_eq),
+            "dphi_start_fit": float(phi_p - phi_eq), "n_samples": int(len(gs))}
+
+
+def startup_study(scene=None, *, fits, inertial_numbers=(0.001, 0.002, 0.005, 0.01, 0.02), preps=(0.0, 0.2),
+                  seeds=(1, 2, 3), strain=2.0, n_samples=80, pressure=20.0, width=40.0, height=20.0,
+                  progress=False):
+    """Start-up transients of beds compacted at the frictions ``preps`` (0: the densest) and sheared at each
+    inertial number, for several seeds; each run's :func:`startup_fits` against the steady law ``fits``
+    (φ_eq(I) = φ_c − a I and μ(I) of :func:`calibrate`). One compacted bed per (prep, seed) is sheared at
+    every I, so the I-dependence is measured on the same grains.
+
+    Returns {'runs': [...], 'by_I': {I: K_psi, K_mu as mean ± standard error over the runs}}.
+    """
+    import copy
+
+    cell = _cell_settings(scene, pressure=pressure, width=width, height=height)
+    phi_eq_of = lambda I: fits["phi_c"] - fits["a"] * I  # noqa: E731
+    runs = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(preps) * len(seeds) * len(inertial_numbers), desc="start-up transients", unit="run")
+    for prep in preps:
+        for seed in seeds:
+            s0, info = build_cell(mu_prep=prep, **{**cell, "seed": seed})
+            st = s0.state()
+            for I in inertial_numbers:
+                s = DiskSystem.from_state(copy.deepcopy(st), threads=cell["threads"])
+                rows = shear_run(s, info, I, strain=strain, n_samples=n_samples, sub=4)
+                p_tau = np.array([invariants(r["sxx"], r["syy"], r["sxy"]) for r in rows])
+                run = {"strain": [r["strain"] for r in rows], "phi": [r["phi"] for r in rows],
+                       "mu": list(p_tau[:, 1] / p_tau[:, 0])}
+                f = startup_fits(run["strain"], run["phi"], run["mu"], phi_eq_of(I),
+                                 float(mu_I(I, fits["mu_s"], fits["mu_2"], fits["I0"])))
+                runs.append({"I": I, "prep_friction": prep, "seed": seed, **f,
+                             "p_cv": float(p_tau[:, 0].std() / p_tau[:, 0].mean()), **run})
+                if bar is not None:
+                    bar.update(1)
+    if bar is not None:
+        bar.close()
+    return {"runs": runs, "by_I": startup_by_I(runs), "fits": fits, "pressure": pressure, "cell": [width, height],
+            "strain": strain}
+
+
+def startup_by_I(runs, min_dphi=0.005):
+    """Mean ± standard error over the runs at each I of K_ψ, K_μ, the peak and the pressure's variation,
+    counting only the runs that start at least ``min_dphi`` above φ_eq (a bed at φ_eq has nothing to fit)."""
+    by_I = {}
+    for I in sorted({r["I"] for r in runs}):
+        sel = [r for r in runs if r["I"] == I and r["dphi_peak"] > min_dphi]
+        entry = {"n_runs": len(sel)}
+        for key in ("K_psi", "K_mu", "mu_peak", "dphi_peak", "p_cv"):
+            v = np.array([r[key] for r in sel], float)
+            v = v[np.isfinite(v)]
+            entry[key] = float(v.mean()) if len(v) else float("nan")
+            entry[key + "_err"] = float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else float("nan")
+        by_I[I] = entry
+    return by_I
+
+
+def _cell_settings(scene, *, pressure, width, height, seed=1):
+    """The shear cell's contact law (the scene's [dem] block, or the defaults) and geometry, checked."""
+    if scene is not None:
+        dem = scene.dem
+        kn, e, mu, spread = dem.kn, dem.restitution, dem.grain_friction, dem.size_spread
+        mu_roll, eta_roll, dt_safety, threads = dem.rolling_friction, dem.rolling_damping, dem.dt_safety, dem.threads
+    else:
+        kn, e, mu, spread, dt_safety, threads = 2e4, 0.4, 0.5, 0.17, 50.0, 1
+        mu_roll, eta_roll = 0.0, 0.3
+    if pressure <= 0 or pressure > kn / 100:
+        raise InputError(f"shear-cell pressure = {pressure:g} (grain units) must lie in (0, kn/100 = {kn / 100:g}] "
+                         "(rigid-grain limit kn/p >= 100)")
+    return dict(width=width, height=height, spread=spread, kn=kn, restitution=e, mu=mu, mu_roll=mu_roll,
+                eta_roll=eta_roll, pressure=pressure, seed=seed, dt_safety=dt_safety, threads=threads)
+
+
 def calibrate(scene=None, *, inertial_numbers=DEFAULT_I, pressure=20.0, width=40.0, height=20.0, strain=6.0,
               seed=1, threads=1, out=None, quick=False, progress=False):
     """Measure mu(I), phi_eq(I), phi_c and K of the DEM material of ``scene`` (its [dem] contact
@@ -241,31 +366,20 @@ def calibrate(scene=None, *, inertial_numbers=DEFAULT_I, pressure=20.0, width=40
 
     ``quick``: 3 inertial numbers, strain 4, a narrower cell (a smoke run of a few minutes).
     """
-    if scene is not None:
-        dem = scene.dem
-        kn, e, mu, spread = dem.kn, dem.restitution, dem.grain_friction, dem.size_spread
-        mu_roll, eta_roll = dem.rolling_friction, dem.rolling_damping
-        dt_safety = dem.dt_safety
-        threads = dem.threads
-    else:
-        kn, e, mu, spread, dt_safety = 2e4, 0.4, 0.5, 0.17, 50.0
-        mu_roll, eta_roll = 0.0, 0.3
-    if pressure <= 0 or pressure > kn / 100:
-        raise InputError(f"shear-cell pressure = {pressure:g} (grain units) must lie in (0, kn/100 = {kn / 100:g}] "
-                         "(rigid-grain limit kn/p >= 100)")
     if quick:
         inertial_numbers = (0.01, 0.05, 0.2)
         strain = 4.0
         width, height = 20.0, 16.0
-    cell = dict(width=width, height=height, spread=spread, kn=kn, restitution=e, mu=mu, mu_roll=mu_roll,
-                eta_roll=eta_roll, pressure=pressure, seed=seed, dt_safety=dt_safety, threads=threads)
+    cell = _cell_settings(scene, pressure=pressure, width=width, height=height, seed=seed)
+    if scene is None:
+        cell["threads"] = threads
     points = []
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(inertial_numbers) + 2, desc="shear cell", unit="run")
-    s, info = build_cell(mu_prep=mu, **cell)
+    s, info = build_cell(mu_prep=cell["mu"], **cell)
     for I in sorted(inertial_numbers):
         rows = shear_run(s, info, I, strain=strain)
         st = steady_state(rows)
@@ -292,7 +406,7 @@ def calibrate(scene=None, *, inertial_numbers=DEFAULT_I, pressure=20.0, width=40
     resid = y - K * x
     K_err = float(math.sqrt(np.sum(resid**2) / max(len(x) - 1, 1) / np.sum(x * x)))
     fits = {**fmu, **fphi, "K": K, "K_err": K_err, "K_inertial_number": I_k, "pressure": pressure,
-            "kn_over_p": kn / pressure}
+            "kn_over_p": cell["kn"] / pressure}
     material = {
         "phi_c": round(float(fphi["phi_c"]), 4),
         "mu_s": round(float(fmu["mu_s"]), 4),

@@ -64,3 +64,31 @@ def test_mu_I_fit_that_does_not_saturate_stays_a_valid_friction():
     assert fit["mu_2"] == pytest.approx(0.99, abs=1e-6)
     load_scene("dem-plow").with_values({"material.mu_s": round(fit["mu_s"], 4), "material.mu_2": round(fit["mu_2"], 4),
                                         "material.I0": round(fit["I0"], 4)})
+
+
+def synthetic_startup(K_psi, K_mu, *, phi_eq=0.816, mu_eq=0.24, phi_start=0.848, noise=(0.0, 0.0), seed=0):
+    """Start-up samples (γ, φ, μ) of a bed that follows the critical-state law exactly (dφ/dγ = −φ K_ψ (φ − φ_eq),
+    μ = μ_eq + K_μ (φ − φ_eq)) after an elastic loading over γ < 0.05, with Gaussian noise on φ and μ."""
+    rng = np.random.default_rng(seed)
+    g = np.linspace(0.0125, 2.0, 80)
+    phi = phi_eq / (1 - (1 - phi_eq / phi_start) * np.exp(-K_psi * phi_eq * np.maximum(g - 0.05, 0.0)))
+    mu = (mu_eq + K_mu * (phi - phi_eq)) * np.minimum(g / 0.05, 1.0)
+    phi = phi + noise[0] * rng.standard_normal(len(g))
+    mu = mu + noise[1] * rng.standard_normal(len(g))
+    return g, phi, mu
+
+
+def test_startup_fits_recover_both_slopes_with_honest_errors():
+    """A transient with the noise of the 40 × 20 cell at I = 0.002 (σ_φ = 0.002, σ_μ = 0.025 per sample, as
+    in its steady tail) and an elastic loading before the peak. Over 40 seeds the fits recover K_ψ = 10 and
+    K_μ = 4 within 5 % on average: the loading is left out, and K_μ is not biased low by the noise in φ.
+    Each run's quoted error is its scatter over the seeds (ratio 0.7–1.4; 1.01 and 0.88 when written)."""
+    fits = [sc.startup_fits(*synthetic_startup(10.0, 4.0, noise=(0.002, 0.025), seed=k), 0.816, 0.24)
+            for k in range(40)]
+    for key, true in (("K_psi", 10.0), ("K_mu", 4.0)):
+        v = np.array([f[key] for f in fits])
+        err = np.median([f[key + "_err"] for f in fits])
+        assert v.mean() == pytest.approx(true, rel=0.05), (key, v.mean())
+        assert 0.7 < err / v.std(ddof=1) < 1.4, (key, err, v.std(ddof=1))
+    # the peak is found where the loading ends (γ = 0.05), up to four samples late (the noise in μ)
+    assert all(0.05 <= f["gamma_peak"] <= 0.05 + 4 * 0.025 for f in fits)
