@@ -271,7 +271,11 @@ def test_dem_dilatancy_quick_dense_bed_is_stronger_and_dilates_at_the_plows_iner
     """Start-up transients of the densest bed in a 20 × 12 shear cell: at I = 0.002 (the plow's band) the
     bed starts above φ_eq(I) and peaks above the steady μ(I) (0.387 against 0.243 when written), and both
     slopes are resolved (K_ψ, K_μ > 2 standard errors of the fit); --refit of the stored samples gives the
-    same slopes."""
+    same slopes; the [material] block it writes is a valid scene material carrying the pooled K_μ."""
+    import tomllib
+
+    from csplow.scene import load_scene
+
     start = time.time()
     run_script("validation/dem_dilatancy.py", "--quick", timeout=300)
     doc = fresh_json(FIG / "dem_dilatancy_quick.json", start)
@@ -281,6 +285,9 @@ def test_dem_dilatancy_quick_dense_bed_is_stronger_and_dilates_at_the_plows_iner
     assert run["dphi_peak"] > 0.02 and run["mu_peak"] > mu_steady + 0.05, run
     for key in ("K_psi", "K_mu"):
         assert run[key] > 2 * run[key + "_err"], (key, run[key], run[key + "_err"])
+    block = tomllib.loads((FIG / "dem_dilatancy_quick.toml").read_text())["material"]
+    scene = load_scene("dem-plow").with_values({f"material.{k}": v for k, v in block.items()})
+    assert scene.material.dilatancy_K == round(doc["plow"]["K_mu"], 2)
     run_script("validation/dem_dilatancy.py", "--quick", "--refit")
     again = json.loads((FIG / "dem_dilatancy_quick.json").read_text())
     assert again["by_I"] == doc["by_I"]

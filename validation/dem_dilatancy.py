@@ -70,6 +70,19 @@ def plow_band_inertial_number(widths_over_d=(0.4, 1.5)):
     return [v / (w * d) * m.grain_diameter / math.sqrt(p / m.grain_density) for w in widths_over_d]
 
 
+def material_block(calibration: Path, plow: dict) -> str:
+    """The calibration's [material] block with K = K_μ at the plow's inertial numbers (TOML text)."""
+    block = dict(json.loads(Path(calibration).read_text()).get("material") or {})
+    lo, hi = plow["I_range"]
+    block["dilatancy_K"] = round(plow["K_mu"], 2)
+    lines = [f"# The [material] block of {Path(calibration).name}, with the dilatancy slope measured at the plow's",
+             f"# inertial numbers (validation/dem_dilatancy.py): K = K_mu = {plow['K_mu']:.2f} +- {plow['K_mu_err']:.2f} "
+             f"over I = {lo:g}-{hi:g}",
+             f"# ({plow['n_beds']} bed{'s' if plow['n_beds'] != 1 else ''}; K_psi = {plow['K_psi']:.2f} +- {plow['K_psi_err']:.2f}). The law has one K for both.",
+             "[material]"]
+    return "\n".join(lines + [f"{k} = {v!r}" for k, v in block.items()]) + "\n"
+
+
 def pm(value, err, digits=2) -> str:
     """'v ± e', or 'v' alone where there is no error (a single run)."""
     return f"{value:.{digits}f} ± {err:.{digits}f}" if np.isfinite(err) else f"{value:.{digits}f}"
@@ -88,6 +101,10 @@ def table(res, I_band, calibrated_K) -> str:
         lines.append(f"| {float(I):g} | {e['n_runs']} | {e['dphi_peak']:+.4f} | {pm(e['mu_peak'], e['mu_peak_err'], 3)} "
                      f"| {pm(e['K_psi'], e['K_psi_err'])} | {pm(e['K_mu'], e['K_mu_err'])} | {ratio} "
                      f"| {100 * e['p_cv']:.0f} % |")
+    pl = res["plow"]
+    lines += ["", f"Over the plow's I = {pl['I_range'][0]:g}–{pl['I_range'][1]:g} (each bed's mean over these I, then "
+              f"mean ± standard error over {pl['n_beds']} bed{'s' if pl['n_beds'] != 1 else ''}): **K_ψ = {pm(pl['K_psi'], pl['K_psi_err'])}, K_μ = "
+              f"{pm(pl['K_mu'], pl['K_mu_err'])}**; the [material] block with K = K_μ is in the .toml beside this file."]
     lines += ["", "Per run:", "", "| I | prep friction | seed | φ − φ_eq at the peak | strain at the peak | K_ψ | K_μ |",
               "|---|---|---|---|---|---|---|"]
     for r in res["runs"]:
@@ -162,7 +179,7 @@ def main(argv=None) -> int:
     ap.add_argument("--refit", action="store_true", help="fit the stored transients again, run nothing")
     a = ap.parse_args(argv)
     from csplow.errors import InputError
-    from csplow.dem.shear_cell import startup_by_I, startup_fits, startup_study
+    from csplow.dem.shear_cell import startup_by_I, startup_fits, startup_pooled, startup_study
     from csplow.rheology import mu_I
     from csplow.scene import load_scene
 
@@ -201,16 +218,22 @@ def main(argv=None) -> int:
                    calibration=str(a.calibration))
     I_band = plow_band_inertial_number()
     res["plow_band_inertial_number"] = I_band
+    grid = sorted({r["I"] for r in res["runs"]})
+    I_lo = max([i for i in grid if i <= min(I_band)], default=grid[0])
+    I_hi = min([i for i in grid if i >= max(I_band)], default=grid[-1])
+    res["plow"] = startup_pooled(res["runs"], I_lo, I_hi)
+    material = material_block(a.calibration, res["plow"])
     FIG.mkdir(parents=True, exist_ok=True)
     md = table(res, I_band, fits["K"])
     for suffix, write in ((".json", lambda p: p.write_text(json.dumps(res, indent=1, default=float))),
                           (".md", lambda p: p.write_text(md)),
+                          (".toml", lambda p: p.write_text(material)),
                           (".png", lambda p: figure(res, I_band, fits["K"], p))):
         tmp = FIG / f".{stem}{suffix}.tmp{suffix}"
         write(tmp)
         tmp.replace(FIG / f"{stem}{suffix}")
     print(md)
-    print(f"CPU {res.get('cpu_seconds', 0):.0f} s of the runs -> {FIG / stem}.{{json,md,png}}")
+    print(f"CPU {res.get('cpu_seconds', 0):.0f} s of the runs -> {FIG / stem}.{{json,md,png,toml}}")
     return 0
 
 

@@ -342,6 +342,21 @@ def startup_by_I(runs, min_dphi=0.005):
     return by_I
 
 
+
+def startup_pooled(runs, I_lo, I_hi, min_dphi=0.005):
+    """K_ψ and K_μ over the inertial numbers [I_lo, I_hi]: each bed's mean over those I first (a bed's runs
+    share its grains, so they are not independent), then mean ± standard error over the beds."""
+    beds = {}
+    for r in runs:
+        if I_lo <= r["I"] <= I_hi and r["dphi_peak"] > min_dphi:
+            beds.setdefault((r["prep_friction"], r["seed"]), []).append((r["K_psi"], r["K_mu"]))
+    v = np.array([np.nanmean(x, axis=0) for x in beds.values()]).reshape(-1, 2)
+    n = len(v)
+    err = v.std(axis=0, ddof=1) / math.sqrt(n) if n > 1 else np.full(2, np.nan)
+    mean = v.mean(axis=0) if n else np.full(2, np.nan)
+    return {"I_range": [I_lo, I_hi], "n_beds": n, "K_psi": float(mean[0]), "K_psi_err": float(err[0]),
+            "K_mu": float(mean[1]), "K_mu_err": float(err[1])}
+
 def _cell_settings(scene, *, pressure, width, height, seed=1):
     """The shear cell's contact law (the scene's [dem] block, or the defaults) and geometry, checked."""
     if scene is not None:
