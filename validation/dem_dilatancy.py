@@ -17,9 +17,10 @@ compacted at friction 0 (the densest) and 0.2 from rest at each I, on several se
 φ_eq(I) and μ(I) are the calibration's fits (``--calibration``, the JSON that dem_calibrate.py writes beside
 its TOML). Means ± standard errors over the runs (those that start at least 0.005 above φ_eq) per I.
 
-Outputs docs/figures/dem_dilatancy[_TAG][_quick].{json,md,png}. ``--quick``: two inertial numbers, one
+Outputs docs/figures/dem_dilatancy[_TAG][_quick].{json,md,png,toml}, the .toml being the calibration's
+[material] block with K = K_μ at the plow's inertial numbers. ``--quick``: two inertial numbers, one
 seed, a 20 × 12 cell, strain 1 (CI, about a minute). ``--refit`` runs nothing: it fits the stored
-transients of the output JSON again (against ``--calibration``) and rewrites the three files.
+transients of the output JSON again (against ``--calibration``) and rewrites the four files.
 """
 
 from __future__ import annotations
@@ -119,6 +120,8 @@ def figure(res, I_band, calibrated_K, path: Path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from csplow.rheology import mu_I
+
     fits = res["fits"]
     Is = sorted({r["I"] for r in res["runs"]})
     cmap = plt.get_cmap("viridis")
@@ -126,8 +129,6 @@ def figure(res, I_band, calibrated_K, path: Path):
     for k, I in enumerate(Is):
         col = cmap(k / max(len(Is) - 1, 1))
         phi_eq = fits["phi_c"] - fits["a"] * I
-        from csplow.rheology import mu_I
-
         mu_eq = float(mu_I(I, fits["mu_s"], fits["mu_2"], fits["I0"]))
         dense = [r for r in res["runs"] if r["I"] == I and r["prep_friction"] == min(x["prep_friction"] for x in res["runs"])]
         for j, r in enumerate(dense):
@@ -185,6 +186,8 @@ def main(argv=None) -> int:
 
     try:
         fits = read_calibration(a.calibration)
+        if a.tag and not all(c.isalnum() or c in "-." for c in a.tag):
+            raise BadInput(f"--tag {a.tag!r}: letters, digits, '-' and '.' only (it names files)")
         if a.inertial_numbers is not None and min(a.inertial_numbers) <= 0:
             raise BadInput(f"--inertial-numbers {a.inertial_numbers}: must all be > 0")
         scene = load_scene("dem-plow").with_overrides(a.set)

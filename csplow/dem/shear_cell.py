@@ -342,7 +342,6 @@ def startup_by_I(runs, min_dphi=0.005):
     return by_I
 
 
-
 def startup_pooled(runs, I_lo, I_hi, min_dphi=0.005):
     """K_ψ and K_μ over the inertial numbers [I_lo, I_hi]: each bed's mean over those I first (a bed's runs
     share its grains, so they are not independent), then mean ± standard error over the beds."""
@@ -356,6 +355,7 @@ def startup_pooled(runs, I_lo, I_hi, min_dphi=0.005):
     mean = v.mean(axis=0) if n else np.full(2, np.nan)
     return {"I_range": [I_lo, I_hi], "n_beds": n, "K_psi": float(mean[0]), "K_psi_err": float(err[0]),
             "K_mu": float(mean[1]), "K_mu_err": float(err[1])}
+
 
 def _cell_settings(scene, *, pressure, width, height, seed=1):
     """The shear cell's contact law (the scene's [dem] block, or the defaults) and geometry, checked."""
