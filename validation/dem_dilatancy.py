@@ -120,7 +120,7 @@ def figure(res, I_band, calibrated_K, path: Path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from csplow.rheology import mu_I
+    from csplow.dem.shear_cell import steady_law
 
     fits = res["fits"]
     Is = sorted({r["I"] for r in res["runs"]})
@@ -128,8 +128,7 @@ def figure(res, I_band, calibrated_K, path: Path):
     fig, ax = plt.subplots(1, 3, figsize=(13.5, 4.0))
     for k, I in enumerate(Is):
         col = cmap(k / max(len(Is) - 1, 1))
-        phi_eq = fits["phi_c"] - fits["a"] * I
-        mu_eq = float(mu_I(I, fits["mu_s"], fits["mu_2"], fits["I0"]))
+        phi_eq, mu_eq = steady_law(fits, I)
         dense = [r for r in res["runs"] if r["I"] == I and r["prep_friction"] == min(x["prep_friction"] for x in res["runs"])]
         for j, r in enumerate(dense):
             g = np.array(r["strain"])
@@ -180,8 +179,7 @@ def main(argv=None) -> int:
     ap.add_argument("--refit", action="store_true", help="fit the stored transients again, run nothing")
     a = ap.parse_args(argv)
     from csplow.errors import InputError
-    from csplow.dem.shear_cell import startup_by_I, startup_fits, startup_pooled, startup_study
-    from csplow.rheology import mu_I
+    from csplow.dem.shear_cell import startup_by_I, startup_fits, startup_pooled, startup_study, steady_law
     from csplow.scene import load_scene
 
     try:
@@ -204,8 +202,7 @@ def main(argv=None) -> int:
                   "first", file=sys.stderr)
             return 2
         for r in runs:
-            r.update(startup_fits(r["strain"], r["phi"], r["mu"], fits["phi_c"] - fits["a"] * r["I"],
-                                  float(mu_I(r["I"], fits["mu_s"], fits["mu_2"], fits["I0"]))))
+            r.update(startup_fits(r["strain"], r["phi"], r["mu"], *steady_law(fits, r["I"])))
         res.update(by_I=startup_by_I(runs), fits=fits, calibration=str(a.calibration))
     else:
         opts = dict(inertial_numbers=(0.001, 0.002, 0.005, 0.01, 0.02), preps=(0.0, 0.2), seeds=(1, 2, 3))

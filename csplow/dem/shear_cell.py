@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .. import rheology
 from ..rheology import mu_I
 from . import units
 from .engine import BODY, FROZEN, MOBILE, DiskSystem  # noqa: F401
@@ -284,6 +285,11 @@ def startup_fits(strain, phi, mu, phi_eq, mu_eq, gamma_peak_max=0.3):
             "dphi_start_fit": float(phi_p - phi_eq), "n_samples": int(len(gs))}
 
 
+def steady_law(fits, I):
+    """(φ_eq(I), μ(I)) of the calibration's fits: the steady state a start-up transient relaxes to."""
+    return (float(rheology.phi_eq(I, fits["phi_c"], fits["a"])), float(mu_I(I, fits["mu_s"], fits["mu_2"], fits["I0"])))
+
+
 def startup_study(scene=None, *, fits, inertial_numbers=(0.001, 0.002, 0.005, 0.01, 0.02), preps=(0.0, 0.2),
                   seeds=(1, 2, 3), strain=2.0, n_samples=80, pressure=20.0, width=40.0, height=20.0,
                   progress=False):
@@ -297,7 +303,6 @@ def startup_study(scene=None, *, fits, inertial_numbers=(0.001, 0.002, 0.005, 0.
     import copy
 
     cell = _cell_settings(scene, pressure=pressure, width=width, height=height)
-    phi_eq_of = lambda I: fits["phi_c"] - fits["a"] * I  # noqa: E731
     runs = []
     bar = None
     if progress:
@@ -314,8 +319,7 @@ def startup_study(scene=None, *, fits, inertial_numbers=(0.001, 0.002, 0.005, 0.
                 p_tau = np.array([invariants(r["sxx"], r["syy"], r["sxy"]) for r in rows])
                 run = {"strain": [r["strain"] for r in rows], "phi": [r["phi"] for r in rows],
                        "mu": list(p_tau[:, 1] / p_tau[:, 0])}
-                f = startup_fits(run["strain"], run["phi"], run["mu"], phi_eq_of(I),
-                                 float(mu_I(I, fits["mu_s"], fits["mu_2"], fits["I0"])))
+                f = startup_fits(run["strain"], run["phi"], run["mu"], *steady_law(fits, I))
                 runs.append({"I": I, "prep_friction": prep, "seed": seed, **f,
                              "p_cv": float(p_tau[:, 0].std() / p_tau[:, 0].mean()), **run})
                 if bar is not None:
