@@ -294,7 +294,8 @@ def test_dem_dilatancy_quick_dense_bed_is_stronger_and_dilates_at_the_plows_iner
 
 
 def test_dem_dilatancy_refuses_a_file_that_is_not_a_calibration():
-    stamps = [p.stat().st_mtime for p in sorted(FIG.glob("dem_dilatancy*"))]
-    refused_with("validation/dem_dilatancy.py", "--quick", "--calibration", str(FIG / "dem_band_cycle.json"),
+    """Refused before anything runs, and the full study's files (which no other test writes) are untouched."""
+    stamps = [p.stat().st_mtime for p in sorted(FIG.glob("dem_dilatancy.*"))]
+    refused_with("validation/dem_dilatancy.py", "--calibration", str(FIG / "dem_band_cycle.json"),
                  words="not a shear-cell calibration")
-    assert [p.stat().st_mtime for p in sorted(FIG.glob("dem_dilatancy*"))] == stamps
+    assert [p.stat().st_mtime for p in sorted(FIG.glob("dem_dilatancy.*"))] == stamps
