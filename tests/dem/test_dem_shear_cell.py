@@ -2,6 +2,7 @@
 
 import math
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -92,3 +93,18 @@ def test_startup_fits_recover_both_slopes_with_honest_errors():
         assert 0.7 < err / v.std(ddof=1) < 1.4, (key, err, v.std(ddof=1))
     # the peak is found where the loading ends (γ = 0.05), up to four samples late (the noise in μ)
     assert all(0.05 <= f["gamma_peak"] <= 0.05 + 4 * 0.025 for f in fits)
+
+
+def test_quick_calibration_reproduces_the_full_cells_friction_and_critical_state(tmp_path):
+    """calibrate(quick=True) end to end (a 20 × 16 cell, three inertial numbers, strain 4): its μ_s and φc
+    agree with the full 40 × 20 calibration shipped in docs/figures/dem_material.json (μ_s 0.239 ± 0.004,
+    φc 0.8165 ± 0.0017) within 0.03 and 0.01 (the small cell's own scatter; 0.232 and 0.823 when written),
+    and it writes a [material] block that is a valid scene material."""
+    import json
+
+    full = json.loads((Path(__file__).resolve().parents[2] / "docs" / "figures" / "dem_material.json").read_text())
+    res = sc.calibrate(load_scene("dem-plow"), quick=True, out=tmp_path / "m.toml")
+    assert res["fits"]["mu_s"] == pytest.approx(full["fits"]["mu_s"], abs=0.03)
+    assert res["fits"]["phi_c"] == pytest.approx(full["fits"]["phi_c"], abs=0.01)
+    block = tomllib.loads((tmp_path / "m.toml").read_text())["material"]
+    load_scene("dem-plow").with_values({f"material.{k}": v for k, v in block.items()})
