@@ -124,12 +124,13 @@ def figure(res, I_band, calibrated_K, path: Path):
 
     fits = res["fits"]
     Is = sorted({r["I"] for r in res["runs"]})
+    densest = min(r["prep_friction"] for r in res["runs"])
     cmap = plt.get_cmap("viridis")
     fig, ax = plt.subplots(1, 3, figsize=(13.5, 4.0))
     for k, I in enumerate(Is):
         col = cmap(k / max(len(Is) - 1, 1))
         phi_eq, mu_eq = steady_law(fits, I)
-        dense = [r for r in res["runs"] if r["I"] == I and r["prep_friction"] == min(x["prep_friction"] for x in res["runs"])]
+        dense = [r for r in res["runs"] if r["I"] == I and r["prep_friction"] == densest]
         for j, r in enumerate(dense):
             g = np.array(r["strain"])
             ax[0].plot(g, np.array(r["phi"]) - phi_eq, ".", ms=2.5, color=col, label=f"I = {I:g}" if j == 0 else None)

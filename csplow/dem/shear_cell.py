@@ -300,8 +300,6 @@ def startup_study(scene=None, *, fits, inertial_numbers=(0.001, 0.002, 0.005, 0.
 
     Returns {'runs': [...], 'by_I': {I: K_psi, K_mu as mean ± standard error over the runs}}.
     """
-    import copy
-
     cell = _cell_settings(scene, pressure=pressure, width=width, height=height)
     runs = []
     bar = None
@@ -314,7 +312,7 @@ def startup_study(scene=None, *, fits, inertial_numbers=(0.001, 0.002, 0.005, 0.
             s0, info = build_cell(mu_prep=prep, **{**cell, "seed": seed})
             st = s0.state()
             for I in inertial_numbers:
-                s = DiskSystem.from_state(copy.deepcopy(st), threads=cell["threads"])
+                s = DiskSystem.from_state(st, threads=cell["threads"])   # copies the arrays: st stays the start
                 rows = shear_run(s, info, I, strain=strain, n_samples=n_samples, sub=4)
                 p_tau = np.array([invariants(r["sxx"], r["syy"], r["sxy"]) for r in rows])
                 run = {"strain": [r["strain"] for r in rows], "phi": [r["phi"] for r in rows],
