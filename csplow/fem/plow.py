@@ -34,11 +34,28 @@ CHECKPOINT = "fem_checkpoint.npz"
 
 
 class HelmholtzFilter:
-    """phi_bar = (1 - l^2 Laplacian)^-1 phi with natural boundary conditions, on continuous P1, returned
-    as element means: the packing seen by mu_eff and tan psi when ``fem.filter_length`` > 0 (a length
-    scale for the softening of dense material; the transported phi itself stays conservative)."""
+    """The packing seen by mu_eff and tan psi when ``fem.filter_length`` > 0 (a length scale for the
+    softening of dense material; the transported phi itself stays conservative):
 
-    def __init__(self, mesh, length):
+        phi_law = m phi_bar + (1 - m) phi,   phi_bar = (1 - l^2 Laplacian)^-1 phi,
+
+    phi_bar on continuous P1 with natural boundary conditions, returned as element means; m =
+    ``fem.filter_weight``. With m = 1 it is the plain implicit-gradient filter, which regularises
+    softening only partly: the softening zone can still shrink to the elements (Jirásek & Rolshoven,
+    Int. J. Eng. Sci. 41, 2003). m > 1 is Vermeer & Brinkgreve's (1994) over-nonlocal variable: a band
+    that dilates more than its surroundings sees itself denser than its mean, so its softening
+    spreads over a zone of width ~ l sqrt(m - 1). Both keep the integral of phi: the filter's
+    natural boundary conditions conserve it, and the weights sum to one.
+
+    >>> import numpy as np
+    >>> from skfem import MeshTri
+    >>> mesh = MeshTri().refined(3)
+    >>> phi = np.full(mesh.t.shape[1], 0.6)
+    >>> bool(np.allclose(HelmholtzFilter(mesh, 0.2, weight=2.0)(phi), 0.6))
+    True
+    """
+
+    def __init__(self, mesh, length, weight=1.0):
         from scipy.sparse.linalg import splu
         from skfem import Basis, BilinearForm, ElementTriP1
         from skfem.helpers import dot, grad
@@ -56,12 +73,15 @@ class HelmholtzFilter:
         area = 0.5 * np.abs((mesh.p[0, t[1]] - mesh.p[0, t[0]]) * (mesh.p[1, t[2]] - mesh.p[1, t[0]])
                             - (mesh.p[0, t[2]] - mesh.p[0, t[0]]) * (mesh.p[1, t[1]] - mesh.p[1, t[0]]))
         self.load_w = area / 3.0
+        self.weight = weight
 
     def __call__(self, phi_el):
         b = np.bincount(self.t.ravel(), weights=np.repeat((phi_el * self.load_w)[None, :], 3, axis=0).ravel(),
                         minlength=self.basis.N)
-        pv = self.lu.solve(b)
-        return pv[self.t].mean(axis=0)
+        phi_bar = self.lu.solve(b)[self.t].mean(axis=0)
+        if self.weight == 1.0:
+            return phi_bar
+        return self.weight * phi_bar + (1.0 - self.weight) * phi_el
 
 
 def band_geometry(prob, u, threshold):
@@ -126,6 +146,9 @@ def _settings(scene):
     if 0.0 < f.seed_band_angle < 10.0:
         raise InputError(f"fem.seed_band_angle = {f.seed_band_angle:g} deg would run the seeded band along the surface "
                          "out of the domain; allowed: 0 (no seeded band) or 10 ... 80 deg")
+    if f.filter_weight != 1.0 and f.filter_length <= 0:
+        raise InputError(f"fem.filter_weight = {f.filter_weight:g} weights a filter that is off; allowed: "
+                         "fem.filter_length > 0 with it, or filter_weight = 1")
     if not f.creep_dilates and f.rheology != "nonlocal":
         raise InputError("fem.creep_dilates = false needs fem.rheology = 'nonlocal' (the local law has no "
                          "creep below its yield threshold); allowed with 'local': true")
@@ -187,7 +210,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                     stall_window=alg2.STALL_WINDOW, anderson=f.anderson)
 
     def make_filter(mesh):
-        return HelmholtzFilter(mesh, f.filter_length) if f.filter_length > 0 else (lambda x: x)
+        return HelmholtzFilter(mesh, f.filter_length, f.filter_weight) if f.filter_length > 0 else (lambda x: x)
 
     solver = make_solver(prob)
     tr = Transport(prob.mesh)
