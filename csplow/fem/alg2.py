@@ -374,7 +374,7 @@ class ALG2:
                 "s_b": np.zeros(pb.plate_w.shape), "gd": np.zeros((D.nel, D.nq)),
                 "py": np.zeros((D.nel, D.nq)), "g": None}
 
-    def solve(self, phi_el, state, dilatancy=True, callback=None, dt=0.0, phi_law=None):
+    def solve(self, phi_el, state, dilatancy=True, callback=None, dt=0.0, phi_law=None, phi_dilatancy=None):
         """Iterate to convergence; returns (state, info). Raises nothing: info['converged'] tells.
 
         ``dt`` > 0 (the march's time step) makes the dilatancy linearly implicit in phi:
@@ -385,8 +385,10 @@ class ALG2:
         """
         pb, D, law, r = self.pb, self.pb.disc, self.law, self.r
         f_body = pb.body_force(phi_el)
-        # phi_law: the packing the constitutive law sees (a filtered phi); the weight uses phi_el
+        # phi_law: the packing the constitutive law sees (a filtered phi); the weight uses phi_el;
+        # phi_dilatancy: the one tan psi sees, where it differs (the over-nonlocal filter: HelmholtzFilter)
         phi_q = np.repeat((phi_el if phi_law is None else phi_law)[:, None], D.nq, axis=1)
+        phi_dq = phi_q if phi_dilatancy is None else np.repeat(phi_dilatancy[:, None], D.nq, axis=1)
         u, p, q, lam = state["u"], state["p"], state["q"], state["lam"]
         lam_b, s_b, gd, py = state["lam_b"], state["s_b"], state["gd"], state["py"]
         pn = state.get("pn", np.zeros(lam_b.shape))
@@ -444,7 +446,7 @@ class ALG2:
             if mu_w > 0:
                 rhs = rhs + pb.plate_uzT_w @ (self.rb * s_b - lam_b).ravel()
             if dilatancy and law.K > 0:
-                g = dilatancy_rate(law, phi_q, gd, py, dt, fl, g_q, self.creep_dilates)
+                g = dilatancy_rate(law, phi_dq, gd, py, dt, fl, g_q, self.creep_dilates)
             else:
                 g = np.zeros_like(gd)
             G = D.divergence_load(g)

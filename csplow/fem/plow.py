@@ -34,25 +34,29 @@ CHECKPOINT = "fem_checkpoint.npz"
 
 
 class HelmholtzFilter:
-    """The packing seen by mu_eff and tan psi when ``fem.filter_length`` > 0 (a length scale for the
-    softening of dense material; the transported phi itself stays conservative):
+    """The packings seen by the law when ``fem.filter_length`` > 0 (a length scale for the softening of
+    dense material; the transported phi itself stays conservative): called with the element packing, it
+    returns (phi_friction, phi_dilatancy), the packings seen by mu_eff and by tan psi,
 
-        phi_law = m phi_bar + (1 - m) phi,   phi_bar = (1 - l^2 Laplacian)^-1 phi,
+        phi_friction = m phi_bar + (1 - m) phi,   phi_dilatancy = phi_bar = (1 - l^2 Laplacian)^-1 phi,
 
     phi_bar on continuous P1 with natural boundary conditions, returned as element means; m =
-    ``fem.filter_weight``. With m = 1 it is the plain implicit-gradient filter, which regularises
+    ``fem.filter_weight``. With m = 1 both see the plain implicit-gradient filter, which regularises
     softening only partly: the softening zone can still shrink to the elements (Jirásek & Rolshoven,
     Int. J. Eng. Sci. 41, 2003). m > 1 is Vermeer & Brinkgreve's (1994) over-nonlocal variable: a band
-    that dilates more than its surroundings sees itself denser than its mean, so its softening
-    spreads over a zone of width ~ l sqrt(m - 1). Both keep the integral of phi: the filter's
-    natural boundary conditions conserve it, and the weights sum to one.
+    that dilates more than its surroundings is stronger than its mean packing says, so its softening
+    spreads over a zone of width ~ l sqrt(m - 1). As there, only the strength sees it: the softening
+    variable evolves with the filtered one, because a dilatancy driven by phi_friction would make phi
+    anti-diffusive, a mode cos(kx) growing at (m - 1 - m/(1 + l^2 k^2)) phi K gamma_dot, fastest on the
+    elements (measured: phi spread to 0.27–0.77 within 0.1 d of plate travel). Both keep the integral of
+    phi: the filter's natural boundary conditions conserve it, and the weights sum to one.
 
     >>> import numpy as np
     >>> from skfem import MeshTri
     >>> mesh = MeshTri().refined(3)
     >>> phi = np.full(mesh.t.shape[1], 0.6)
-    >>> bool(np.allclose(HelmholtzFilter(mesh, 0.2, weight=2.0)(phi), 0.6))
-    True
+    >>> [bool(np.allclose(p, 0.6)) for p in HelmholtzFilter(mesh, 0.2, weight=2.0)(phi)]
+    [True, True]
     """
 
     def __init__(self, mesh, length, weight=1.0):
@@ -80,8 +84,8 @@ class HelmholtzFilter:
                         minlength=self.basis.N)
         phi_bar = self.lu.solve(b)[self.t].mean(axis=0)
         if self.weight == 1.0:
-            return phi_bar
-        return self.weight * phi_bar + (1.0 - self.weight) * phi_el
+            return phi_bar, phi_bar
+        return self.weight * phi_bar + (1.0 - self.weight) * phi_el, phi_bar
 
 
 def band_geometry(prob, u, threshold):
@@ -210,7 +214,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                     stall_window=alg2.STALL_WINDOW, anderson=f.anderson)
 
     def make_filter(mesh):
-        return HelmholtzFilter(mesh, f.filter_length, f.filter_weight) if f.filter_length > 0 else (lambda x: x)
+        return HelmholtzFilter(mesh, f.filter_length, f.filter_weight) if f.filter_length > 0 else (lambda x: (x, x))
 
     solver = make_solver(prob)
     tr = Transport(prob.mesh)
@@ -249,7 +253,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         F_prev = None
         outer0 = 0
         for outer0 in range(1, f.initial_outer + 1):
-            state, info0 = solver.solve(phi, state, dt=dt0, phi_law=filt(phi))
+            phi_mu, phi_psi = filt(phi)
+            state, info0 = solver.solve(phi, state, dt=dt0, phi_law=phi_mu, phi_dilatancy=phi_psi)
             if not info0["converged"]:
                 break
             if F_prev is not None and abs(info0["F_x"] - F_prev) < f.tolerance * abs(info0["F_x"]):
@@ -342,7 +347,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         for n in range(max(n_ck, 0), nsteps + 1):
             if n != n_ck:  # (n == n_ck: resumed, step n solved and recorded, its transport next)
                 # the flow for the current packing (n = 0: the initial state at x = 0)
-                state, info = solver.solve(phi, state, dt=dt, phi_law=filt(phi))
+                phi_mu, phi_psi = filt(phi)
+                state, info = solver.solve(phi, state, dt=dt, phi_law=phi_mu, phi_dilatancy=phi_psi)
                 iters.append(info["iterations"])
                 t_solve += info["t_solve"]
                 t_point += info["t_pointwise"]

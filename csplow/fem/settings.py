@@ -52,10 +52,10 @@ SETTINGS: dict[str, Field] = {
                         choices=("both", "friction", "dilatancy")),
     "filter_length": Field(float, 0.0, "d", "length of the Helmholtz filter of phi seen by mu_eff and "
                            "tan psi (0 = local law; > 0 gives the softening a length scale)", low=0.0, high=1.0),
-    "filter_weight": Field(float, 1.0, "", "over-nonlocal weight m of the filtered packing: the law sees "
-                           "m phi_bar + (1 - m) phi (Vermeer & Brinkgreve 1994); 1 = the plain filter, which only "
-                           "partly regularises softening (Jirasek & Rolshoven 2003), m > 1 spreads a band's softening "
-                           "to its neighbours; needs filter_length > 0", low=1.0, high=4.0),
+    "filter_weight": Field(float, 1.0, "", "over-nonlocal weight m of the filtered packing: mu_eff sees "
+                           "m phi_bar + (1 - m) phi (Vermeer & Brinkgreve 1994), tan psi phi_bar; 1 = the plain filter, "
+                           "which only partly regularises softening (Jirasek & Rolshoven 2003), m > 1 spreads a band's "
+                           "softening to its neighbours; needs filter_length > 0", low=1.0, high=4.0),
     "pressure_relaxation": Field(float, 0.5, "", "relaxation of the pressure that sets the yield "
                                  "stress mu_eff p and the wall's normal stress: the plow holds them during a "
                                  "step (from the previous one) and moves them this fraction towards the new "

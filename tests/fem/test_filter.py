@@ -1,6 +1,6 @@
 """The Helmholtz filter of φ that the softening sees (``fem.filter_length`` ℓ, ``fem.filter_weight`` m;
-csplow.fem.plow.HelmholtzFilter): φ_law = m φ̄ + (1 − m) φ with φ̄ = (1 − ℓ²∇²)⁻¹ φ, natural boundary
-conditions.
+csplow.fem.plow.HelmholtzFilter): μ_eff sees φ_law = m φ̄ + (1 − m) φ and tan ψ sees φ̄ = (1 − ℓ²∇²)⁻¹ φ,
+natural boundary conditions.
 
 Two exact properties are checked:
 * it keeps the integral of φ (∫ φ̄ = ∫ φ under natural boundary conditions, and the weights sum to one),
@@ -39,10 +39,10 @@ def areas(mesh):
 def test_filter_keeps_the_integral_of_phi(m):
     mesh = strip(32)
     phi = 0.6 + 0.03 * np.random.default_rng(3).random(mesh.t.shape[1])
-    out = HelmholtzFilter(mesh, 0.1, weight=m)(phi)
     A = areas(mesh)
-    assert abs((A * out).sum() - (A * phi).sum()) < 1e-12 * (A * phi).sum()
-    assert not np.allclose(out, phi)  # it did filter
+    for out in HelmholtzFilter(mesh, 0.1, weight=m)(phi):
+        assert abs((A * out).sum() - (A * phi).sum()) < 1e-12 * (A * phi).sum()
+        assert not np.allclose(out, phi)  # it did filter
 
 
 @pytest.mark.parametrize("m", [1.0, 2.0, 4.0])
@@ -51,10 +51,11 @@ def test_filter_damps_a_neumann_mode_by_its_symbol(m):
     k, ell = 2.0 * np.pi / L * 1.0, 0.1
     x = centroids(mesh)[0]
     mode = np.cos(k * x)
-    out = HelmholtzFilter(mesh, ell, weight=m)(0.6 + 0.01 * mode) - 0.6
-    amp = (out * mode).sum() / (mode * mode).sum() / 0.01
+    friction, dilatancy = HelmholtzFilter(mesh, ell, weight=m)(0.6 + 0.01 * mode)
+    amp, amp_psi = [((out - 0.6) * mode).sum() / (mode * mode).sum() / 0.01 for out in (friction, dilatancy)]
     expected = m / (1.0 + (ell * k) ** 2) + 1.0 - m
     assert abs(amp - expected) < 0.01
+    assert abs(amp_psi - 1.0 / (1.0 + (ell * k) ** 2)) < 0.01  # the dilatancy sees the plain filter
     # a band's own dilation counts against it: the short-wave response drops below the plain filter's
     assert amp <= 1.0 / (1.0 + (ell * k) ** 2) + 1e-12
     assert (amp < 0) == (m > 1.0 + 1.0 / (ell * k) ** 2)
