@@ -38,18 +38,21 @@ class HelmholtzFilter:
     dense material; the transported phi itself stays conservative): called with the element packing, it
     returns (phi_friction, phi_dilatancy), the packings seen by mu_eff and by tan psi,
 
-        phi_friction = m phi_bar + (1 - m) phi,   phi_dilatancy = phi_bar = (1 - l^2 Laplacian)^-1 phi,
+        phi_friction = m phi_bar + (1 - m) phi,   phi_bar = (1 - l^2 Laplacian)^-1 phi,
+        phi_dilatancy = phi_bar ("filtered", the default) or phi ("local": ``fem.filter_dilatancy``),
 
     phi_bar on continuous P1 with natural boundary conditions, returned as element means; m =
-    ``fem.filter_weight``. With m = 1 both see the plain implicit-gradient filter, which regularises
-    softening only partly: the softening zone can still shrink to the elements (Jirásek & Rolshoven,
-    Int. J. Eng. Sci. 41, 2003). m > 1 is Vermeer & Brinkgreve's (1994) over-nonlocal variable: a band
-    that dilates more than its surroundings is stronger than its mean packing says, so its softening
-    spreads over a zone of width ~ l sqrt(m - 1). As there, only the strength sees it: the softening
-    variable evolves with the filtered one, because a dilatancy driven by phi_friction would make phi
-    anti-diffusive, a mode cos(kx) growing at (m - 1 - m/(1 + l^2 k^2)) phi K gamma_dot, fastest on the
-    elements (measured: phi spread to 0.27–0.77 within 0.1 d of plate travel). Both keep the integral of
-    phi: the filter's natural boundary conditions conserve it, and the weights sum to one.
+    ``fem.filter_weight``. With m = 1 and the filtered dilatancy both see the plain implicit-gradient
+    filter, which regularises softening only partly: the softening zone can still shrink to the elements
+    (Jirásek & Rolshoven, Int. J. Eng. Sci. 41, 2003), and a band narrower than l dilates past phi_eq,
+    since the filtered packing it sees is still denser. m > 1 is Vermeer & Brinkgreve's (1994)
+    over-nonlocal variable: a band that dilates more than its surroundings is stronger than its mean
+    packing says, so its softening spreads over a zone of width ~ l sqrt(m - 1). As there, only the
+    strength sees it; the softening variable evolves locally ("local": phi relaxes to phi_eq itself) or
+    with the filtered one. A dilatancy driven by phi_friction instead would make phi anti-diffusive, a
+    mode cos(kx) growing at (m - 1 - m/(1 + l^2 k^2)) phi K gamma_dot, fastest on the elements
+    (measured: phi spread to 0.27–0.77 within 0.1 d of plate travel). All keep the integral of phi: the
+    filter's natural boundary conditions conserve it, and the weights sum to one.
 
     >>> import numpy as np
     >>> from skfem import MeshTri
@@ -59,7 +62,7 @@ class HelmholtzFilter:
     [True, True]
     """
 
-    def __init__(self, mesh, length, weight=1.0):
+    def __init__(self, mesh, length, weight=1.0, dilatancy="filtered"):
         from scipy.sparse.linalg import splu
         from skfem import Basis, BilinearForm, ElementTriP1
         from skfem.helpers import dot, grad
@@ -78,14 +81,14 @@ class HelmholtzFilter:
                             - (mesh.p[0, t[2]] - mesh.p[0, t[0]]) * (mesh.p[1, t[1]] - mesh.p[1, t[0]]))
         self.load_w = area / 3.0
         self.weight = weight
+        self.local_dilatancy = dilatancy == "local"
 
     def __call__(self, phi_el):
         b = np.bincount(self.t.ravel(), weights=np.repeat((phi_el * self.load_w)[None, :], 3, axis=0).ravel(),
                         minlength=self.basis.N)
         phi_bar = self.lu.solve(b)[self.t].mean(axis=0)
-        if self.weight == 1.0:
-            return phi_bar, phi_bar
-        return self.weight * phi_bar + (1.0 - self.weight) * phi_el, phi_bar
+        friction = phi_bar if self.weight == 1.0 else self.weight * phi_bar + (1.0 - self.weight) * phi_el
+        return friction, (phi_el if self.local_dilatancy else phi_bar)
 
 
 def band_geometry(prob, u, threshold):
@@ -153,6 +156,9 @@ def _settings(scene):
     if f.filter_weight != 1.0 and f.filter_length <= 0:
         raise InputError(f"fem.filter_weight = {f.filter_weight:g} weights a filter that is off; allowed: "
                          "fem.filter_length > 0 with it, or filter_weight = 1")
+    if f.filter_dilatancy != "filtered" and f.filter_length <= 0:
+        raise InputError(f"fem.filter_dilatancy = '{f.filter_dilatancy}' chooses for a filter that is off; "
+                         "allowed: fem.filter_length > 0 with it")
     if not f.creep_dilates and f.rheology != "nonlocal":
         raise InputError("fem.creep_dilates = false needs fem.rheology = 'nonlocal' (the local law has no "
                          "creep below its yield threshold); allowed with 'local': true")
@@ -214,7 +220,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                     stall_window=alg2.STALL_WINDOW, anderson=f.anderson)
 
     def make_filter(mesh):
-        return HelmholtzFilter(mesh, f.filter_length, f.filter_weight) if f.filter_length > 0 else (lambda x: (x, x))
+        return HelmholtzFilter(mesh, f.filter_length, f.filter_weight, f.filter_dilatancy) if f.filter_length > 0 else (lambda x: (x, x))
 
     solver = make_solver(prob)
     tr = Transport(prob.mesh)

@@ -56,6 +56,10 @@ SETTINGS: dict[str, Field] = {
                            "m phi_bar + (1 - m) phi (Vermeer & Brinkgreve 1994), tan psi phi_bar; 1 = the plain filter, "
                            "which only partly regularises softening (Jirasek & Rolshoven 2003), m > 1 spreads a band's "
                            "softening to its neighbours; needs filter_length > 0", low=1.0, high=4.0),
+    "filter_dilatancy": Field(str, "filtered", "", "the packing tan psi sees when filter_length > 0: 'filtered' "
+                              "(phi_bar, as mu_eff with filter_weight = 1) or 'local' (the transported phi: the softening "
+                              "variable evolves locally, as in Vermeer & Brinkgreve; a band thinner than the filter then "
+                              "stops at phi_eq instead of dilating past it)", choices=("filtered", "local")),
     "pressure_relaxation": Field(float, 0.5, "", "relaxation of the pressure that sets the yield "
                                  "stress mu_eff p and the wall's normal stress: the plow holds them during a "
                                  "step (from the previous one) and moves them this fraction towards the new "

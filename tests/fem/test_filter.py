@@ -56,6 +56,8 @@ def test_filter_damps_a_neumann_mode_by_its_symbol(m):
     expected = m / (1.0 + (ell * k) ** 2) + 1.0 - m
     assert abs(amp - expected) < 0.01
     assert abs(amp_psi - 1.0 / (1.0 + (ell * k) ** 2)) < 0.01  # the dilatancy sees the plain filter
+    _, local = HelmholtzFilter(mesh, ell, weight=m, dilatancy="local")(0.6 + 0.01 * mode)
+    assert np.array_equal(local, 0.6 + 0.01 * mode)  # or the packing itself
     # a band's own dilation counts against it: the short-wave response drops below the plain filter's
     assert amp <= 1.0 / (1.0 + (ell * k) ** 2) + 1e-12
     assert (amp < 0) == (m > 1.0 + 1.0 / (ell * k) ** 2)

@@ -67,6 +67,8 @@ def test_bad_setting_is_input_error():
         run(sc.with_values({"fem.seed_band_angle": 5.0}), out_dir=None)
     with pytest.raises(InputError, match="fem.filter_weight = 2 weights a filter that is off"):
         run(sc.with_values({"fem.filter_weight": 2.0}), out_dir=None)
+    with pytest.raises(InputError, match="fem.filter_dilatancy = 'local' chooses for a filter that is off"):
+        run(sc.with_values({"fem.filter_dilatancy": "local"}), out_dir=None)
 
 
 @pytest.mark.parametrize("theta", [30.0, 45.0, 60.0])
