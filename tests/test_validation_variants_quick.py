@@ -1,5 +1,5 @@
 """The variant studies of issue 5 (validation/fem_time_step, fem_rate_terms, fem_xi_limit, fem_inertia,
-fem_heap) run end to end in their --quick modes, each checked for the numbers it exists to produce; the
+fem_heap, fem_overnonlocal) run end to end in their --quick modes, each checked for the numbers it exists to produce; the
 other scripts' quick runs are in test_validation_quick.py.
 """
 
@@ -72,6 +72,19 @@ def test_fem_inertia_quick_adds_a_small_positive_force():
     froude2, h = sc.plate.speed**2 / (sc.bed.gravity * sc.plate.depth), quasi_static["h"]
     rise = inertial["F_mean"] / quasi_static["F_mean"] - 1.0
     assert 0.0 < rise < froude2 / h, rise
+
+
+def test_fem_overnonlocal_quick_gives_the_band_a_width_of_several_elements():
+    """The local law and the over-nonlocal strength (ℓ = 0.1 d, m = 2, local dilatancy) on the coarse level,
+    16 steps: the local band is about one element wide (w/h = 1.13 measured), while the strength's length
+    spreads the softening over ~ ℓ √(m − 1) on each side, so the band spans at least two elements (2.45
+    measured) and is at least 1.5 times the local one."""
+    runs, _ = quick_variants("fem_overnonlocal", ["local", "m2-local"])
+    local, onl = runs["local"], runs["m2-local"]
+    assert local["complete"] and onl["complete"]
+    assert local["band_width"] / local["h"] < 1.6, local["band_width"]
+    assert onl["band_width"] / onl["h"] > 2.0, onl["band_width"]
+    assert onl["band_width"] > 1.5 * local["band_width"]
 
 
 def test_fem_heap_quick_loads_the_wedge_with_its_heap():

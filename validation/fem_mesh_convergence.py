@@ -693,7 +693,8 @@ def main(argv=None):
     except OSError:  # pragma: no cover
         commit, dirty = "?", None
     cmd = "python validation/fem_mesh_convergence.py" + (" --quick" if quick else "") + (
-        f" --scene {a.scene}" if a.scene != "paper-bulk" else "") + (f" --laws {' '.join(laws)}" if a.laws else "") + "".join(
+        f" --scene {a.scene}" if a.scene != "paper-bulk" else "") + (f" --laws {' '.join(laws)}" if a.laws else "") + (
+        f" --filter-length {a.filter_length:g}" if a.filter_length != 0.2 and "filtered" in laws else "") + "".join(
         f" --set {kv}" for kv in a.overrides if not kv.strip().startswith("fem.top")) + (
         f" --top {a.top}" if a.top != "fixed" else "") + (f" --tag {a.tag}" if a.tag else "") + (
         f" --phi0 {' '.join(f'{p:g}' for p in a.phi0)}" if a.phi0 else "") + (
