@@ -22,7 +22,12 @@ over-nonlocal one at h = 0.14 d, 16 steps).
 
 from __future__ import annotations
 
+from functools import partial
+
+import numpy as np
+
 import fem_xi_limit as xl
+import variant_runs  # validation/variant_runs.py, beside this script
 from fem_xi_limit import Variant
 
 ELL = 0.1  # d: the filter's length, one element of the coarsest level run here
@@ -46,14 +51,52 @@ VARIANTS = {
                   filter_length=ELL),
     "m2-local": _onl(ELL, 2.0, tag="onl-m2-local"),
     **{f"m2-local-h{h:g}": _onl(ELL, 2.0, h, "onl-m2-local-levels") for h in (0.07, 0.05, 0.035)},
+    "m2-local-h0.025": _onl(ELL, 2.0, 0.025, "onl-m2-local-h0.025"),
     **{f"m2-local-l{ell:g}": _onl(ell, 2.0) for ell in (0.02, 0.05)},
+    "m2-local-l0.05-h0.05": _onl(0.05, 2.0, 0.05, "onl-m2-local-l0.05-levels"),
+    "m2-local-l0.05-h0.035": _onl(0.05, 2.0, 0.035, "onl-m2-local-l0.05-h0.035"),
     "m3-local": _onl(ELL, 3.0),
 }
 
 
+def figure(rows, meta, path):
+    """(a) the force records; (b) the band width against h: the local law's follows the elements, the
+    over-nonlocal one's settles to a width set by ℓ."""
+    plt, fig, a = variant_runs.records_figure(rows, lambda r: VARIANTS[r["variant"]].label + f", h = {r['h']:g} d",
+                                              xl.DROP, 1.2, (13, 7), 1.6)
+    groups = {}  # one line per law and ℓ, in the colour of its first record in (a)
+    for k, r in enumerate(rows):
+        v = VARIANTS[r["variant"]]
+        key = "local law" if v.law == "local" else v.label
+        groups.setdefault(key, (k, []))[1].append(r)
+    for label, (k, rs) in groups.items():
+        rs = sorted(rs, key=lambda r: r["h"])
+        a.plot([r["h"] for r in rs], [r["band_width"] for r in rs], "-", color=f"C{k % 10}", lw=1.0,
+               label=label.replace("over-nonlocal, ", "").replace(", local dilatancy", ""))
+        for r in rs:  # open: the force fluctuates (σ_F ≥ 0.01 ρgWd²), filled: steady
+            a.plot(r["h"], r["band_width"], "o", color=f"C{k % 10}", mfc="white" if r["sigma_F"] >= 0.01 else f"C{k % 10}")
+    hs = np.array([0.03, 0.11])
+    a.plot(hs, 2.0 * hs, ":", color="grey", lw=0.8, label="w = 2 h")
+    a.set_xlabel("h / d")
+    a.set_ylabel("band width w / d (z = −d/2, second half)")
+    a.set_xlim(0.0, 0.105)
+    a.set_ylim(bottom=0.0)
+    a.legend(fontsize=6.5, loc="lower left")
+    a.set_title("(b) band width (open: σ_F ≥ 0.01 ρgWd²)")
+    fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, φ0 = {xl.PHI0}, Δt = h/4, converged solves: "
+                 "a length in the softening only")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
 def main(argv=None):
-    xl.study_main(__file__, __doc__, "the local law and the over-nonlocal one (m = 2), h = 0.14 d, 16 steps",
-                  VARIANTS, ["local", "m2-local"], "a length in the softening only", argv)
+    variant_runs.main(__file__, __doc__, "the local law and the over-nonlocal one (m = 2), h = 0.14 d, 16 steps",
+                      VARIANTS, ["local", "m2-local"], partial(xl.run_variant, variants=VARIANTS),
+                      partial(xl.reused, variants=VARIANTS),
+                      partial(xl.markdown, variants=VARIANTS, subject="A length in the softening only",
+                              length=("ℓ/h", lambda v: v.filter_length)), figure,
+                      xl.DROP, extra_meta=lambda a: {"dt_per_h": xl.DT_PER_H}, argv=argv)
 
 
 if __name__ == "__main__":

@@ -112,13 +112,15 @@ def reused(name, variants=VARIANTS):
                                f"{v.law} run at φ0 = {PHI0}, h = {v.h}")
 
 
-def markdown(rows, meta, variants=VARIANTS, subject="The plow as the flow rule's length vanishes"):
+def markdown(rows, meta, variants=VARIANTS, subject="The plow as the flow rule's length vanishes",
+             length=("ξ_band/h", xi_band)):
+    """The study's table; ``length``: the heading and the length (d) of the column beside h, per variant."""
     L = [f"{subject} ({meta['mode']} mode, `{meta['command']}`): the paper's law on "
          f"the 16-grain plate, φ0 = {PHI0}, fixed top, Δt = {DT_PER_H:g} h, {DISTANCE:g} d unless the variant says otherwise. ξ_band: ξ in the band, "
          f"scaled from its value at A = {A_PUBLISHED} ({XI_BAND_PUBLISHED} d). Drops: falls of the force by ≥ {DROP:g} "
          f"ρgWd² after the start-up (x > {START:g} d); ⟨F⟩, σ_F (each half), ΔL, w and the dense share over the second half. Forces in "
          "ρgWd², lengths in d.", "",
-         "| variant | h/d | ξ_band/h | w/h | renewals: drops at x/d (mean size) | ⟨F⟩ | σ_F (halves) | ΔL | dense share [min, max] | CPU s |",
+         f"| variant | h/d | {length[0]} | w/h | renewals: drops at x/d (mean size) | ⟨F⟩ | σ_F (halves) | ΔL | dense share [min, max] | CPU s |",
          "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         v, e = variants[r["variant"]], r["events"]
@@ -128,7 +130,7 @@ def markdown(rows, meta, variants=VARIANTS, subject="The plow as the flow rule's
         share = f"{ds[0]:.3f} [{ds[1]:.3f}, {ds[2]:.3f}]" if ds else "—"
         later = [(x, z) for x, z in zip(e["drops_x"], e["drops_size"]) if x > START]
         renewals = (", ".join(f"{x:.2f}" for x, _ in later) + f" ({np.mean([z for _, z in later]):.2f})") if later else "none"
-        L.append(f"| {v.label} | {r['h']:g} | {xi_band(v) / r['h']:.3g} | {r['band_width'] / r['h']:.2f} | "
+        L.append(f"| {v.label} | {r['h']:g} | {length[1](v) / r['h']:.3g} | {r['band_width'] / r['h']:.2f} | "
                  f"{renewals} | {r['F_mean']:.3f} | {r['sigma_F']:.4f} "
                  f"({', '.join(f'{s:.4f}' for s in half_window_sigma(r)) or '—'}) | {dl} | {share} | {r['cpu_s']:.0f} |")
     return "\n".join(L + variant_runs.reuse_footer(rows)) + "\n"
