@@ -95,7 +95,8 @@ def main(argv=None):
                       VARIANTS, ["local", "m2-local"], partial(xl.run_variant, variants=VARIANTS),
                       partial(xl.reused, variants=VARIANTS),
                       partial(xl.markdown, variants=VARIANTS, subject="A length in the softening only",
-                              length=("ℓ/h", lambda v: v.filter_length)), figure,
+                              length=("ℓ/h", lambda v: v.filter_length,
+                                      "ℓ: the filter's length (0: the local law).")), figure,
                       xl.DROP, extra_meta=lambda a: {"dt_per_h": xl.DT_PER_H}, argv=argv)
 
 

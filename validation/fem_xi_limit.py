@@ -113,11 +113,13 @@ def reused(name, variants=VARIANTS):
 
 
 def markdown(rows, meta, variants=VARIANTS, subject="The plow as the flow rule's length vanishes",
-             length=("ξ_band/h", xi_band)):
-    """The study's table; ``length``: the heading and the length (d) of the column beside h, per variant."""
+             length=("ξ_band/h", xi_band, f"ξ_band: ξ in the band, scaled from its value at A = {A_PUBLISHED} "
+                                         f"({XI_BAND_PUBLISHED} d).")):
+    """The study's table; ``length``: the heading, the length (d) per variant and the note that defines it, for
+    the column beside h."""
     L = [f"{subject} ({meta['mode']} mode, `{meta['command']}`): the paper's law on "
-         f"the 16-grain plate, φ0 = {PHI0}, fixed top, Δt = {DT_PER_H:g} h, {DISTANCE:g} d unless the variant says otherwise. ξ_band: ξ in the band, "
-         f"scaled from its value at A = {A_PUBLISHED} ({XI_BAND_PUBLISHED} d). Drops: falls of the force by ≥ {DROP:g} "
+         f"the 16-grain plate, φ0 = {PHI0}, fixed top, Δt = {DT_PER_H:g} h, {DISTANCE:g} d unless the variant says "
+         f"otherwise. {length[2]} Drops: falls of the force by ≥ {DROP:g} "
          f"ρgWd² after the start-up (x > {START:g} d); ⟨F⟩, σ_F (each half), ΔL, w and the dense share over the second half. Forces in "
          "ρgWd², lengths in d.", "",
          f"| variant | h/d | {length[0]} | w/h | renewals: drops at x/d (mean size) | ⟨F⟩ | σ_F (halves) | ΔL | dense share [min, max] | CPU s |",

@@ -53,7 +53,7 @@ SETTINGS: dict[str, Field] = {
     "filter_length": Field(float, 0.0, "d", "length of the Helmholtz filter of phi seen by mu_eff and "
                            "tan psi (0 = local law; > 0 gives the softening a length scale)", low=0.0, high=1.0),
     "filter_weight": Field(float, 1.0, "", "over-nonlocal weight m of the filtered packing: mu_eff sees "
-                           "m phi_bar + (1 - m) phi (Vermeer & Brinkgreve 1994), tan psi phi_bar; 1 = the plain filter, "
+                           "m phi_bar + (1 - m) phi (Vermeer & Brinkgreve 1994; tan psi: filter_dilatancy); 1 = the plain filter, "
                            "which only partly regularises softening (Jirasek & Rolshoven 2003), m > 1 spreads a band's "
                            "softening to its neighbours; needs filter_length > 0", low=1.0, high=4.0),
     "filter_dilatancy": Field(str, "filtered", "", "the packing tan psi sees when filter_length > 0: 'filtered' "
