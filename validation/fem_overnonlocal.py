@@ -1,4 +1,4 @@
-"""A length in the softening, not in the flow rule: does the local law's band get a width and keep renewing?
+"""A length in the strength, not in the flow rule: does the local law's band get a width and keep renewing?
 
 The local law renews its band (force events) but draws it one element wide; the nonlocal flow rule gives it a
 width and never renews. A third way gives the length to the softening alone and keeps the local, sharp-yield
@@ -10,8 +10,8 @@ plow (the paper's law on the 16-grain plate, φ0 = 0.63, fixed top, Δt = h/4, 6
 (tolerance 5·10⁻⁴, Anderson acceleration m = 5: on this band plain ALG2 cycles above 10⁻³): the local law, the
 plain filter over ℓ = 0.1 d, and the over-nonlocal one at m = 2 with tan ψ seeing φ̄ or the transported φ
 itself (``fem.filter_dilatancy = "local"``, the softening variable evolving locally, as in Vermeer & Brinkgreve),
-the latter on four levels, at ℓ = 0.02 and 0.05 d, and at m = 3. Measured per run as in
-fem_xi_limit.py. See docs/localisation.md "A length in the softening only".
+the latter on four levels (h = 0.1 … 0.035 d), at ℓ = 0.02 d, at ℓ = 0.05 d on four levels, and at m = 3. Measured per run as in
+fem_xi_limit.py. See docs/localisation.md "A length in the strength only: the over-nonlocal packing".
 
     nice python validation/fem_overnonlocal.py [--quick] [--variants ...] [--jobs 2] [--reuse] [--replot]
 
@@ -51,8 +51,8 @@ VARIANTS = {
                   filter_length=ELL),
     "m2-local": _onl(ELL, 2.0, tag="onl-m2-local"),
     **{f"m2-local-h{h:g}": _onl(ELL, 2.0, h, "onl-m2-local-levels") for h in (0.07, 0.05, 0.035)},
-    "m2-local-h0.025": _onl(ELL, 2.0, 0.025, "onl-m2-local-h0.025"),
     **{f"m2-local-l{ell:g}": _onl(ell, 2.0) for ell in (0.02, 0.05)},
+    "m2-local-l0.05-h0.07": _onl(0.05, 2.0, 0.07, "onl-m2-local-l0.05-h0.07"),
     "m2-local-l0.05-h0.05": _onl(0.05, 2.0, 0.05, "onl-m2-local-l0.05-levels"),
     "m2-local-l0.05-h0.035": _onl(0.05, 2.0, 0.035, "onl-m2-local-l0.05-h0.035"),
     "m3-local": _onl(ELL, 3.0),
@@ -84,7 +84,7 @@ def figure(rows, meta, path):
     a.legend(fontsize=6.5, loc="lower left")
     a.set_title("(b) band width (open: σ_F ≥ 0.01 ρgWd²)")
     fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, φ0 = {xl.PHI0}, Δt = h/4, converged solves: "
-                 "a length in the softening only")
+                 "a length in the strength only")
     fig.tight_layout()
     fig.savefig(path, dpi=150)
     plt.close(fig)
@@ -94,7 +94,7 @@ def main(argv=None):
     variant_runs.main(__file__, __doc__, "the local law and the over-nonlocal one (m = 2), h = 0.14 d, 16 steps",
                       VARIANTS, ["local", "m2-local"], partial(xl.run_variant, variants=VARIANTS),
                       partial(xl.reused, variants=VARIANTS),
-                      partial(xl.markdown, variants=VARIANTS, subject="A length in the softening only",
+                      partial(xl.markdown, variants=VARIANTS, subject="A length in the strength only",
                               length=("ℓ/h", lambda v: v.filter_length,
                                       "ℓ: the filter's length (0: the local law).")), figure,
                       xl.DROP, extra_meta=lambda a: {"dt_per_h": xl.DT_PER_H}, argv=argv)
