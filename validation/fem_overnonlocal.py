@@ -1,7 +1,7 @@
 """A length in the strength, not in the flow rule: does the local law's band get a width and keep renewing?
 
 The local law renews its band (force events) but draws it one element wide; the nonlocal flow rule gives it a
-width and never renews. A third way gives the length to the softening alone and keeps the local, sharp-yield
+width and never renews. A third way gives the length to the strength alone and keeps the local, sharp-yield
 flow rule: the strength μ_eff sees a filtered packing. The plain Helmholtz filter (``fem.filter_weight`` m = 1)
 regularises softening only partly, since the softening zone can still shrink to the elements (Jirásek &
 Rolshoven 2003); Vermeer & Brinkgreve's (1994) over-nonlocal variable, μ_eff(m φ̄ + (1 − m) φ) with m > 1,
@@ -60,8 +60,7 @@ VARIANTS = {
 
 
 def figure(rows, meta, path):
-    """(a) the force records; (b) the band width against h: the local law's follows the elements, the
-    over-nonlocal one's settles to a width set by ℓ."""
+    """(a) the force records; (b) the band width against h, per law and ℓ, open where the force fluctuates."""
     plt, fig, a = variant_runs.records_figure(rows, lambda r: VARIANTS[r["variant"]].label + f", h = {r['h']:g} d",
                                               xl.DROP, 1.2, (13, 7), 1.6)
     groups = {}  # one line per law and ℓ, in the colour of its first record in (a)

@@ -1,6 +1,6 @@
 """The Helmholtz filter of φ that the softening sees (``fem.filter_length`` ℓ, ``fem.filter_weight`` m;
-csplow.fem.plow.HelmholtzFilter): μ_eff sees φ_law = m φ̄ + (1 − m) φ and tan ψ sees φ̄ = (1 − ℓ²∇²)⁻¹ φ,
-natural boundary conditions.
+csplow.fem.plow.HelmholtzFilter): μ_eff sees φ_law = m φ̄ + (1 − m) φ and tan ψ sees φ̄ = (1 − ℓ²∇²)⁻¹ φ
+(natural boundary conditions) or, with ``fem.filter_dilatancy = "local"``, φ itself.
 
 Two exact properties are checked:
 * it keeps the integral of φ (∫ φ̄ = ∫ φ under natural boundary conditions, and the weights sum to one),
