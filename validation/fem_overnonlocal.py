@@ -38,10 +38,11 @@ def _weight(m, dilatancy="filtered"):
     return {**CONVERGED, "fem.filter_weight": m, **({"fem.filter_dilatancy": dilatancy} if dilatancy != "filtered" else {})}
 
 
-def _onl(ell, m, h=0.1, tag=None):
+def _onl(ell, m, h=0.1, tag=None, distance=xl.DISTANCE):
     """The over-nonlocal strength with the local dilatancy (the softening variable evolving locally)."""
-    return Variant(f"over-nonlocal, ℓ = {ell:g} d, m = {m:g}, local dilatancy", "filtered", _weight(m, "local"),
-                   tag or f"onl-m{m:g}-local-l{ell:g}", h=h, filter_length=ell)
+    return Variant(f"over-nonlocal, ℓ = {ell:g} d, m = {m:g}, local dilatancy" + (
+        f", {distance:g} d" if distance != xl.DISTANCE else ""), "filtered", _weight(m, "local"),
+        tag or f"onl-m{m:g}-local-l{ell:g}", h=h, filter_length=ell, distance=distance)
 
 
 VARIANTS = {
@@ -66,7 +67,7 @@ def figure(rows, meta, path):
     groups = {}  # one line per law and ℓ, in the colour of its first record in (a)
     for k, r in enumerate(rows):
         v = VARIANTS[r["variant"]]
-        key = "local law" if v.law == "local" else v.label
+        key = "local law" if v.law == "local" else v.label.replace(f", {v.distance:g} d", "")  # a shorter drag: the same law
         groups.setdefault(key, (k, []))[1].append(r)
     for label, (k, rs) in groups.items():
         rs = sorted(rs, key=lambda r: r["h"])
