@@ -10,7 +10,7 @@ plow (the paper's law on the 16-grain plate, φ0 = 0.63, fixed top, Δt = h/4, 6
 (tolerance 5·10⁻⁴, Anderson acceleration m = 5: on this band plain ALG2 cycles above 10⁻³): the local law, the
 plain filter over ℓ = 0.1 d, and the over-nonlocal one at m = 2 with tan ψ seeing φ̄ or the transported φ
 itself (``fem.filter_dilatancy = "local"``, the softening variable evolving locally, as in Vermeer & Brinkgreve),
-the latter on four levels (h = 0.1 … 0.035 d), at ℓ = 0.02 d, at ℓ = 0.05 d on four levels, and at m = 3. Measured per run as in
+the latter on five levels (h = 0.1 … 0.025 d; the finest over 4 d), at ℓ = 0.02 d, at ℓ = 0.05 d on four levels, and at m = 3. Measured per run as in
 fem_xi_limit.py. See docs/localisation.md "A length in the strength only: the over-nonlocal packing".
 
     nice python validation/fem_overnonlocal.py [--quick] [--variants ...] [--jobs 2] [--reuse] [--replot]
@@ -52,6 +52,8 @@ VARIANTS = {
                   filter_length=ELL),
     "m2-local": _onl(ELL, 2.0, tag="onl-m2-local"),
     **{f"m2-local-h{h:g}": _onl(ELL, 2.0, h, "onl-m2-local-levels") for h in (0.07, 0.05, 0.035)},
+    # the fifth level, shortened to 4 d from its checkpoint at 1.5 d so that it ran within a session
+    "m2-local-h0.025": _onl(ELL, 2.0, 0.025, "onl-m2-local-h0.025", distance=4.0),
     **{f"m2-local-l{ell:g}": _onl(ell, 2.0) for ell in (0.02, 0.05)},
     "m2-local-l0.05-h0.07": _onl(0.05, 2.0, 0.07, "onl-m2-local-l0.05-h0.07"),
     "m2-local-l0.05-h0.05": _onl(0.05, 2.0, 0.05, "onl-m2-local-l0.05-levels"),
