@@ -66,12 +66,13 @@ def figure(rows, meta, path):
     """(a) the force records; (b) the band width against h, per law and ℓ, open where the force fluctuates."""
     plt, fig, a = variant_runs.records_figure(rows, lambda r: VARIANTS[r["variant"]].label + f", h = {r['h']:g} d",
                                               xl.DROP, 1.2, (13, 7), 1.6)
-    groups = {}  # one line per law and ℓ, in the colour of its first record in (a)
+    groups = {}  # one line per law (its settings, whatever the level and the drag), in the colour of its first record in (a)
     for k, r in enumerate(rows):
         v = VARIANTS[r["variant"]]
-        key = "local law" if v.law == "local" else v.label.replace(f", {v.distance:g} d", "")  # a shorter drag: the same law
-        groups.setdefault(key, (k, []))[1].append(r)
-    for label, (k, rs) in groups.items():
+        key = (v.law, v.filter_length, tuple(sorted(v.overrides.items())))
+        label = "local law" if v.law == "local" else v.label.replace(f", {v.distance:g} d", "")
+        groups.setdefault(key, (k, label, []))[2].append(r)
+    for k, label, rs in groups.values():
         rs = sorted(rs, key=lambda r: r["h"])
         a.plot([r["h"] for r in rs], [r["band_width"] for r in rs], "-", color=f"C{k % 10}", lw=1.0,
                label=label.replace("over-nonlocal, ", "").replace(", local dilatancy", ""))

@@ -87,7 +87,8 @@ class HelmholtzFilter:
         b = np.bincount(self.t.ravel(), weights=np.repeat((phi_el * self.load_w)[None, :], 3, axis=0).ravel(),
                         minlength=self.basis.N)
         phi_bar = self.lu.solve(b)[self.t].mean(axis=0)
-        friction = phi_bar if self.weight == 1.0 else self.weight * phi_bar + (1.0 - self.weight) * phi_el
+        # m = 1 gives phi_bar exactly (1 x + 0 y = x in floating point): no special case
+        friction = self.weight * phi_bar + (1.0 - self.weight) * phi_el
         return friction, (phi_el if self.local_dilatancy else phi_bar)
 
 
