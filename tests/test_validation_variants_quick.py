@@ -1,5 +1,5 @@
 """The variant studies of issue 5 (validation/fem_time_step, fem_rate_terms, fem_xi_limit, fem_inertia,
-fem_heap, fem_overnonlocal) run end to end in their --quick modes, each checked for the numbers it exists to produce; the
+fem_heap, fem_overnonlocal, fem_overnonlocal_transition) run end to end in their --quick modes, each checked for the numbers it exists to produce; the
 other scripts' quick runs are in test_validation_quick.py.
 """
 
@@ -85,6 +85,30 @@ def test_fem_overnonlocal_quick_gives_the_band_a_width_of_several_elements():
     assert local["band_width"] / local["h"] < 1.6, local["band_width"]
     assert onl["band_width"] / onl["h"] > 2.0, onl["band_width"]
     assert onl["band_width"] > 1.5 * local["band_width"]
+
+
+def test_fem_overnonlocal_transition_quick_measures_both_sides_of_phi_c():
+    """The over-nonlocal transition study's quick mode (φ0 = 0.58 and 0.63 on h = 0.14 d, 16 steps, run, not
+    reused): every measure is written, and each side of φc is where it belongs. The wedge model's cycle exists only
+    above φc (μ(φ0) > μ(φc)), with ΔL > 0 there; the dense bed's initial (peak) force is above the loose bed's by
+    less than the smooth wedge's peak ratio, F_max(μ(0.63))/F_max(μ(0.58)) = 1.90, since the rough plate's wall
+    friction adds to both (measured: 1.62), and by more than 1.3."""
+    start = time.time()
+    run_script("validation/fem_overnonlocal_transition.py", "--quick")
+    doc = fresh_json(FIG / "fem_overnonlocal_transition_quick.json", start)
+    assert (FIG / "fem_overnonlocal_transition_quick.png").stat().st_mtime >= start - 1.0
+    rows = {r["phi0"]: r for r in doc["rows"]}
+    assert sorted(rows) == [0.58, 0.63]
+    loose, dense = rows[0.58], rows[0.63]
+    assert loose["phi0_minus_phi_c"] < 0 < dense["phi0_minus_phi_c"]
+    assert not loose["wedge"]["periodic"] and loose["wedge"]["sigma_F"] == pytest.approx(0.0, abs=1e-12)
+    assert dense["wedge"]["periodic"] and dense["wedge"]["delta_L_d"] > 0 and dense["wedge"]["sigma_F"] > 0
+    ratio = dense["record"]["F"][0] / loose["record"]["F"][0]
+    wedge_ratio = dense["wedge"]["F_max"] / loose["wedge"]["F_max"]
+    assert 1.3 < ratio < wedge_ratio, (ratio, wedge_ratio)
+    for r in rows.values():
+        assert math.isfinite(r["F_mean"]) and r["sigma_F"] >= 0
+        assert 0.0 <= r["co_moving_share"] <= 1.0 and 0.0 <= r["stationary_fraction_resolved"] <= 1.0
 
 
 def test_fem_heap_quick_loads_the_wedge_with_its_heap():

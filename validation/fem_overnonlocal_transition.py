@@ -1,0 +1,288 @@
+"""The transition across φc with the over-nonlocal strength, on more than one mesh level.
+
+The over-nonlocal strength (μ_eff of m φ̄ + (1 − m) φ, m = 2, ℓ = 0.05 d, tan ψ on the transported φ;
+fem_overnonlocal.py) is the first continuum law here whose force events come with a band many elements wide.
+Does its transition survive refinement? σ_F small and nearly constant below φc, growing with φ0 above; ΔL
+growing with φ0; the band pinned in the material between renewals (η stationary for more than half of the drag);
+the (θ, F) trajectory cycling between the wedge model's curves F(θ; μ(φ0)) and F(θ; μ(φc)) (the paper's Fig. 5e).
+Each run is fem_mesh_convergence.py's plow (the paper's law on the 16-grain plate, fixed top, Δt = h/4, 6 d of
+drag, converged solves: tolerance 5·10⁻⁴, Anderson m = 5), taken from the study json that holds it (``RUNS``:
+tag per level, checked against this study's settings). Measured over the second half of the drag (x ≥ 3 d), as
+fem_mesh_convergence.py measures: ⟨F⟩, σ_F (with the sampling error of csplow.analysis's batch means and each
+half), ΔL and its spacings, the θ range; from the resolved front η̃ (the record's ``eta_resolved_d``), as
+fem_transition.py measures: its stationary fraction, the renewals (forward jumps ≥ 0.2 d), the median lab-frame
+speed of the front between them and the share of steps it is carried with the plate. Beside each run, the wedge
+model's cycle for the same friction law (fem_transition.wedge_reference). Forces in ρgWd² (ρ = φ0 ρ_s), lengths
+in d. See docs/localisation.md "The over-nonlocal transition on two levels".
+
+    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot]
+
+Writes docs/figures/fem_overnonlocal_transition.{json,md,png} (--quick: ..._quick.*, two φ0 on h = 0.14 d,
+16 steps, run here rather than taken from the studies).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from csplow import analysis, load_scene
+from csplow.errors import InputError
+
+import fem_transition as ft
+import variant_runs  # validation/variant_runs.py, beside this script
+from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates
+
+ROOT = Path(__file__).resolve().parents[1]
+FIG = ROOT / "docs" / "figures"
+ELL, M = 0.05, 2.0  # the filter's length (d) and weight
+DISTANCE, DT_PER_H = 6.0, 0.25
+PLATE = {"plate.depth": 0.004096, "plate.speed": 0.009}  # 16 grains deep, the paper's Froude number
+LAW = {"fem.tolerance": 5e-4, "fem.anderson": 5, "fem.max_iterations": 20000, "fem.filter_weight": M,
+       "fem.filter_dilatancy": "local"}
+# the studies that hold the runs, per mesh level h/d (each run: its φ0 in the study)
+RUNS = {0.05: ["onl-m2-local-l0.05-phi0", "onl-m2-local-l0.05-levels"],
+        0.035: ["onl-m2-local-l0.05-phi0-h0.035b", "onl-m2-local-l0.05-phi0-h0.035", "onl-m2-local-l0.05-h0.035"]}
+QUICK = {"phi0": [0.58, 0.63], "h": 0.14, "steps": 16}
+WINDOW = 0.5  # the analysis window starts at this share of the drag (fem_mesh_convergence's second half)
+
+
+def scene(phi0):
+    return load_scene("paper-bulk").with_values({**PLATE, "material.phi0": phi0})
+
+
+def stored_runs():
+    """Every complete run of ``RUNS``, checked against this study's law, plate, drag and time step."""
+    want = {"scene": "paper-bulk", "top": "fixed", "distance_d": DISTANCE, "dt_per_h": DT_PER_H,
+            "filter_length": ELL, "overrides": variant_runs.as_floats({**PLATE, **LAW})}
+    rows = []
+    for h, tags in RUNS.items():
+        for tag in tags:
+            path = FIG / f"fem_mesh_convergence_{tag}.json"
+            if not path.exists():
+                raise variant_runs.Refused(f"{path.name} is missing: run its study (the command in docs/localisation.md)")
+            doc = json.loads(path.read_text())
+            got = {k: doc["meta"].get(k) for k in want}
+            if got != want:
+                raise variant_runs.Refused(f"{path.name} was run with {got}, this study needs {want}")
+            rows += [{**r, "reused_from": f"{path.name} ({doc['meta']['command']})"} for r in doc["runs"]
+                     if r.get("complete") and r["h"] == h and r["law"] == "filtered"]
+    return sorted(rows, key=lambda r: (-r["h"], r["phi0"]))
+
+
+def quick_runs():
+    return [one("paper-bulk", p, QUICK["h"], "filtered", ELL, DISTANCE, DT_PER_H * QUICK["h"], QUICK["steps"], 4,
+                "fixed", {**PLATE, **LAW}) for p in QUICK["phi0"]]
+
+
+def measures(r):
+    """The transition's measures of one stored run (see the module docstring), beside the wedge's cycle."""
+    sc = scene(r["phi0"])
+    x, F, theta = (np.asarray(r[k], dtype=float) for k in ("x_d", "F", "theta_deg"))
+    w = x >= WINDOW * x[-1] - 1e-9
+    out = {"phi0": r["phi0"], "h": r["h"], "phi0_minus_phi_c": r["phi0"] - sc.material.phi_c,
+           "F_mean": r["F_mean"], "sigma_F": r["sigma_F"], "sigma_F_halves": list(half_window_sigma(r)),
+           "delta_L_d": r["delta_L_d"] if oscillates(r) else None,
+           "spacings_d": event_spacings(r).tolist() if oscillates(r) else [],
+           "theta_range_deg": [float(theta[w].min()), float(theta[w].max())],
+           "band_width": r["band_width"], "cpu_s": r["cpu_s"], "elements": r["elements"],
+           "reused_from": r.get("reused_from"), "travel_d": float(x[-1])}
+    try:
+        out["sigma_F_se"] = analysis.sigma_F_standard_error(x[w], analysis.drag_force(x[w], F[w]))
+    except analysis.AnalysisError:
+        out["sigma_F_se"] = None
+    fm = ft.front_measures({"x_d": r["x_d"], "eta_resolved_d": r["eta_resolved_d"], "window_d": WINDOW * x[-1]})
+    out.update({k: fm[k] for k in ("stationary_fraction_resolved", "renewals", "renewal_spacing_d",
+                                   "front_speed_median_v", "co_moving_share")})
+    wg = ft.wedge_reference(sc)
+    s = sc.force_scale
+    out["wedge"] = {"periodic": wg["periodic"], "delta_L_d": wg["delta_L_over_d"], "sigma_F": wg["sigma_F_N"] / s,
+                    "F_min": wg["F_min_N"] / s, "F_max": wg["F_max_N"] / s, "F_mean": wg["F_mean_N"] / s,
+                    "theta_deg": [wg["theta_min_deg"], wg["theta_max_deg"]], "raw": wg}
+    out["record"] = {"x_d": r["x_d"], "F": r["F"], "theta_deg": r["theta_deg"]}
+    return out
+
+
+def _f(v, fmt):
+    return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+
+def markdown(rows, meta):
+    L = [f"The over-nonlocal transition ({meta['mode']} mode, `{meta['command']}`): the paper's law on the 16-grain "
+         f"plate, μ_eff of {M:g} φ̄ − {M - 1:g} φ with ℓ = {ELL:g} d, tan ψ on φ, fixed top, Δt = {DT_PER_H:g} h, "
+         f"{DISTANCE:g} d; measured over x ≥ {WINDOW:g} of the drag. σ_F ± its batch-means error (each half of the "
+         "window); ΔL with the spacings of the crossings; η̃: the resolved front at half depth (stationary share, "
+         "renewals n (spacing), median lab-frame speed u_η/v between them, share carried with the plate). Wedge: the "
+         "wedge model's cycle for the same friction law (smooth plate). Forces in ρgWd², lengths in d.", "",
+         "| h/d | φ0 | φ0 − φc | ⟨F⟩ | σ_F ± SE (halves) | ΔL (spacings) | θ range (°) | η̃ stationary | renewals "
+         "| u_η/v; carried | wedge σ_F | wedge ΔL | wedge F range | CPU s |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        wg = r["wedge"]
+        halves = ", ".join(f"{s:.4f}" for s in r["sigma_F_halves"]) or "—"
+        dl = (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in r['spacings_d'])})" if r["delta_L_d"]
+              else "steady")
+        ren = f"{r['renewals']}" + (f" ({r['renewal_spacing_d']:.2f})" if r["renewal_spacing_d"] else "")
+        L.append(f"| {r['h']:g} | {r['phi0']:g} | {r['phi0_minus_phi_c']:+.3f} | {r['F_mean']:.3f} | "
+                 f"{r['sigma_F']:.4f} ± {_f(r['sigma_F_se'], '.4f')} ({halves}) | {dl} | "
+                 f"{r['theta_range_deg'][0]:.1f}–{r['theta_range_deg'][1]:.1f} | "
+                 f"{_f(r['stationary_fraction_resolved'], '.3f')} | {ren} | "
+                 f"{_f(r['front_speed_median_v'], '.2f')}; {_f(r['co_moving_share'], '.2f')} | "
+                 f"{wg['sigma_F']:.3f} | {_f(wg['delta_L_d'], '.2f')} | {wg['F_min']:.2f}–{wg['F_max']:.2f} | "
+                 f"{r['cpu_s']:.0f} |")
+    L += ["", "Between levels, at the φ0 both have (finer over coarser):", "",
+          "| φ0 | levels h/d | ⟨F⟩ change | σ_F ratio | ΔL ratio |", "|---|---|---|---|---|"]
+    for a, b in level_pairs(rows):
+        dl = _f(b["delta_L_d"] / a["delta_L_d"], ".2f") if a["delta_L_d"] and b["delta_L_d"] else "—"
+        L.append(f"| {a['phi0']:g} | {a['h']:g} → {b['h']:g} | {100 * (b['F_mean'] / a['F_mean'] - 1):+.1f} % | "
+                 f"{b['sigma_F'] / max(a['sigma_F'], 1e-12):.2f} | {dl} |")
+    L += ["", "Runs taken from the fem_mesh_convergence studies:", ""]
+    L += sorted({f"- {r['reused_from']}" for r in rows if r.get("reused_from")})
+    return "\n".join(L) + "\n"
+
+
+def level_pairs(rows):
+    """(coarser, finer) pairs of successive levels at each φ0 run on more than one."""
+    by = {}
+    for r in rows:
+        by.setdefault(r["phi0"], []).append(r)
+    pairs = []
+    for p in sorted(by):
+        rs = sorted(by[p], key=lambda r: -r["h"])
+        pairs += list(zip(rs[:-1], rs[1:]))
+    return pairs
+
+
+def figure(rows, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 2, figsize=(12, 9))
+    levels = sorted({r["h"] for r in rows}, reverse=True)
+    sc = scene(0.63)
+    grid = np.linspace(0.575, 0.635, 61)
+    wedge_grid = [measures_wedge(p) for p in grid]
+    dphi = grid - sc.material.phi_c
+    a = ax[0, 0]
+    a.plot(dphi, [w["sigma_F"] for w in wedge_grid], "k-", lw=1, label="wedge cycle, same law")
+    for k, h in enumerate(levels):
+        rs = [r for r in rows if r["h"] == h]
+        a.errorbar([r["phi0_minus_phi_c"] for r in rs], [r["sigma_F"] for r in rs],
+                   yerr=[r["sigma_F_se"] or 0.0 for r in rs], fmt="o-", color=f"C{k}", capsize=3,
+                   label=f"FEM, over-nonlocal, h = {h:g} d")
+    a.axvline(0.0, color="grey", lw=0.8, ls=":")
+    a.set_xlabel(r"$\phi_0 - \phi_c$")
+    a.set_ylabel(r"$\sigma_F$ / ρgWd² (second half)")
+    a.set_title(r"(a) force fluctuations across $\phi_c$")
+    a.legend(fontsize=8)
+    a = ax[0, 1]
+    a.plot(dphi, [w["delta_L_d"] if w["periodic"] else np.nan for w in wedge_grid], "k-", lw=1, label="wedge cycle")
+    for k, h in enumerate(levels):
+        rs = [r for r in rows if r["h"] == h and r["delta_L_d"]]
+        a.plot([r["phi0_minus_phi_c"] for r in rs], [r["delta_L_d"] for r in rs], "o-", color=f"C{k}",
+               label=f"FEM, h = {h:g} d (mean spacing of the crossings)")
+        for r in rs:
+            a.plot([r["phi0_minus_phi_c"]] * len(r["spacings_d"]), r["spacings_d"], ".", color=f"C{k}", alpha=0.5)
+    a.axvline(0.0, color="grey", lw=0.8, ls=":")
+    a.set_xlabel(r"$\phi_0 - \phi_c$")
+    a.set_ylabel(r"$\Delta L$ / d")
+    a.set_ylim(bottom=0.0)
+    a.set_title(r"(b) the period $\Delta L$ (dots: each spacing)")
+    a.legend(fontsize=8)
+    a = ax[1, 0]
+    for k, h in enumerate(levels):
+        rs = [r for r in rows if r["h"] == h]
+        xs = [r["phi0_minus_phi_c"] for r in rs]
+        a.plot(xs, [r["stationary_fraction_resolved"] for r in rs], "o-", color=f"C{k}",
+               label=f"η̃ stationary, h = {h:g} d")
+        a.plot(xs, [r["co_moving_share"] for r in rs], "s--", color=f"C{k}", mfc="white",
+               label=f"η̃ carried with the plate, h = {h:g} d")
+    a.axhline(0.5, color="k", lw=0.8, ls=":")
+    a.axvline(0.0, color="grey", lw=0.8, ls=":")
+    a.annotate("the paper: stationary share rises through 50 % at φc", (0.0, 0.52), fontsize=8)
+    a.set_xlabel(r"$\phi_0 - \phi_c$")
+    a.set_ylabel("share of the window's steps")
+    a.set_ylim(-0.02, 1.02)
+    a.set_title("(c) the front: pinned (stationary) or carried")
+    a.legend(fontsize=7)
+    dense = max(rows, key=lambda r: (r["phi0"], -r["h"]))
+    trajectory(ax[1, 1], dense)
+    fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, over-nonlocal strength (ℓ = {ELL:g} d, m = {M:g}, "
+                 "local dilatancy): the transition on two levels")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150, format="png")
+    plt.close(fig)
+
+
+def measures_wedge(phi0):
+    sc = scene(phi0)
+    wg = ft.wedge_reference(sc)
+    s = sc.force_scale
+    return {"periodic": wg["periodic"], "delta_L_d": wg["delta_L_over_d"], "sigma_F": wg["sigma_F_N"] / s}
+
+
+def trajectory(a, r):
+    """(d): fem_transition's (θ, F_D) panel for one run (its record in N, the wedge's curves for its φ0)."""
+    s = scene(r["phi0"]).force_scale
+    x = np.asarray(r["record"]["x_d"])
+    F = np.asarray(r["record"]["F"]) * s
+    w = x >= WINDOW * x[-1] - 1e-9
+    run = {"phi0": r["phi0"], "wedge": r["wedge"]["raw"], "wall_friction": scene(r["phi0"]).plate.wall_friction,
+           "F_D_max_N": float(analysis.drag_force(x[w], F[w]).max()),
+           "record": {"x_d": x.tolist(), "F_N": F.tolist(), "theta_deg": r["record"]["theta_deg"],
+                      "window_d": WINDOW * x[-1]}}
+    points = ft.trajectory(a, run, f"(d) h = {r['h']:g} d", overrides=PLATE)
+    a.figure.colorbar(points, ax=a, label="plate travel x / d")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true", help=f"φ0 = {QUICK['phi0']} on h = {QUICK['h']} d, "
+                   f"{QUICK['steps']} steps, run here")
+    p.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
+    a = p.parse_args(argv)
+    stem = FIG / ("fem_overnonlocal_transition" + ("_quick" if a.quick else ""))
+    t0 = time.perf_counter()
+    try:
+        if a.replot:
+            if not stem.with_suffix(".json").exists():
+                raise variant_runs.Refused(f"--replot: {stem.name}.json is missing; run the study first")
+            doc = json.loads(stem.with_suffix(".json").read_text())
+        else:
+            runs = quick_runs() if a.quick else stored_runs()
+            failed = [r for r in runs if r.get("error")]
+            if failed:
+                raise InputError(f"run at φ0 = {failed[0]['phi0']} failed: {failed[0]['error']}")
+            rows = [measures(r) for r in runs]
+            doc = {"meta": {"mode": "quick" if a.quick else "full",
+                            "command": "python validation/fem_overnonlocal_transition.py" + (" --quick" if a.quick else ""),
+                            "filter_length": ELL, "filter_weight": M, "distance_d": DISTANCE, "dt_per_h": DT_PER_H,
+                            "wall_s": time.perf_counter() - t0, "started_utc": time.strftime("%Y-%m-%d %H:%M:%S",
+                                                                                             time.gmtime(time.time()))},
+                   "rows": rows}
+    except (variant_runs.Refused, InputError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    rows = doc["rows"]
+    md = markdown(rows, doc["meta"])
+    FIG.mkdir(parents=True, exist_ok=True)
+    figure(rows, stem.with_suffix(".png.tmp"))
+    stem.with_suffix(".png.tmp").replace(stem.with_suffix(".png"))
+    if not a.replot:
+        stem.with_suffix(".json.tmp").write_text(json.dumps(doc, indent=1))
+        stem.with_suffix(".json.tmp").replace(stem.with_suffix(".json"))
+    stem.with_suffix(".md").write_text(md)
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
