@@ -49,6 +49,11 @@ LAW = {"fem.tolerance": 5e-4, "fem.anderson": 5, "fem.max_iterations": 20000, "f
 # the studies that hold the runs, per mesh level h/d (each run: its φ0 in the study)
 RUNS = {0.05: ["onl-m2-local-l0.05-phi0", "onl-m2-local-l0.05-levels"],
         0.035: ["onl-m2-local-l0.05-phi0-h0.035b", "onl-m2-local-l0.05-phi0-h0.035", "onl-m2-local-l0.05-h0.035"]}
+# at φ0 = 0.63: the plate speed (2 and 8 cm/s on the paper's 8 cm plate at its Froude number) and the time step
+CHECKS = [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
+          ("v = 18 mm/s", "onl-m2-local-l0.05-v0.018", {"plate.speed": 0.018}, DT_PER_H),
+          ("Δt = h/8", "onl-m2-local-l0.05-dt0.125", {}, 0.125),
+          ("Δt = h/8", "onl-m2-local-l0.05-dt0.125-h0.035", {}, 0.125)]
 QUICK = {"phi0": [0.58, 0.63], "h": 0.14, "steps": 16}
 WINDOW = 0.5  # the analysis window starts at this share of the drag (fem_mesh_convergence's second half)
 
@@ -57,23 +62,34 @@ def scene(phi0):
     return load_scene("paper-bulk").with_values({**PLATE, "material.phi0": phi0})
 
 
+def _want(dt_per_h=DT_PER_H, **changes):
+    return {"scene": "paper-bulk", "top": "fixed", "distance_d": DISTANCE, "dt_per_h": dt_per_h,
+            "filter_length": ELL, "overrides": variant_runs.as_floats({**PLATE, **LAW, **changes})}
+
+
+def _study_rows(tag, want, h=None):
+    """The complete runs of study ``tag`` (on level ``h`` if given), after checking that it ran as ``want``."""
+    path = FIG / f"fem_mesh_convergence_{tag}.json"
+    if not path.exists():
+        raise variant_runs.Refused(f"{path.name} is missing: run its study (the command in docs/localisation.md)")
+    doc = json.loads(path.read_text())
+    got = {k: doc["meta"].get(k) for k in want}
+    if got != want:
+        raise variant_runs.Refused(f"{path.name} was run with {got}, this study needs {want}")
+    return [{**r, "reused_from": f"{path.name} ({doc['meta']['command']})"} for r in doc["runs"]
+            if r.get("complete") and r["law"] == "filtered" and (h is None or r["h"] == h)]
+
+
 def stored_runs():
     """Every complete run of ``RUNS``, checked against this study's law, plate, drag and time step."""
-    want = {"scene": "paper-bulk", "top": "fixed", "distance_d": DISTANCE, "dt_per_h": DT_PER_H,
-            "filter_length": ELL, "overrides": variant_runs.as_floats({**PLATE, **LAW})}
-    rows = []
-    for h, tags in RUNS.items():
-        for tag in tags:
-            path = FIG / f"fem_mesh_convergence_{tag}.json"
-            if not path.exists():
-                raise variant_runs.Refused(f"{path.name} is missing: run its study (the command in docs/localisation.md)")
-            doc = json.loads(path.read_text())
-            got = {k: doc["meta"].get(k) for k in want}
-            if got != want:
-                raise variant_runs.Refused(f"{path.name} was run with {got}, this study needs {want}")
-            rows += [{**r, "reused_from": f"{path.name} ({doc['meta']['command']})"} for r in doc["runs"]
-                     if r.get("complete") and r["h"] == h and r["law"] == "filtered"]
+    rows = [r for h, tags in RUNS.items() for tag in tags for r in _study_rows(tag, _want(), h)]
     return sorted(rows, key=lambda r: (-r["h"], r["phi0"]))
+
+
+def check_runs():
+    """The runs of ``CHECKS`` (the plate speed and the time step at φ0 = 0.63), each labelled."""
+    return [{**r, "check": label} for label, tag, changes, c in CHECKS
+            for r in _study_rows(tag, _want(c, **changes))]
 
 
 def quick_runs():
@@ -92,7 +108,7 @@ def measures(r):
            "spacings_d": event_spacings(r).tolist() if oscillates(r) else [],
            "theta_range_deg": [float(theta[w].min()), float(theta[w].max())],
            "band_width": r["band_width"], "cpu_s": r["cpu_s"], "elements": r["elements"],
-           "reused_from": r.get("reused_from"), "travel_d": float(x[-1])}
+           "reused_from": r.get("reused_from"), "travel_d": float(x[-1]), "dt": r["dt"], "check": r.get("check")}
     try:
         out["sigma_F_se"] = analysis.sigma_F_standard_error(x[w], analysis.drag_force(x[w], F[w]))
     except analysis.AnalysisError:
@@ -113,7 +129,7 @@ def _f(v, fmt):
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
 
 
-def markdown(rows, meta):
+def markdown(rows, meta, checks=()):
     L = [f"The over-nonlocal transition ({meta['mode']} mode, `{meta['command']}`): the paper's law on the 16-grain "
          f"plate, μ_eff of {M:g} φ̄ − {M - 1:g} φ with ℓ = {ELL:g} d, tan ψ on φ, fixed top, Δt = {DT_PER_H:g} h, "
          f"{DISTANCE:g} d; measured over x ≥ {WINDOW:g} of the drag. σ_F ± its batch-means error (each half of the "
@@ -142,8 +158,24 @@ def markdown(rows, meta):
         dl = _f(b["delta_L_d"] / a["delta_L_d"], ".2f") if a["delta_L_d"] and b["delta_L_d"] else "—"
         L.append(f"| {a['phi0']:g} | {a['h']:g} → {b['h']:g} | {100 * (b['F_mean'] / a['F_mean'] - 1):+.1f} % | "
                  f"{b['sigma_F'] / max(a['sigma_F'], 1e-12):.2f} | {dl} |")
+    if checks:
+        L += ["", "At φ0 = 0.63, the plate speed (4.5 and 18 mm/s: 2 and 8 cm/s on the paper's plate at its Froude "
+              "number; the runs above: 9 mm/s) and the time step (the runs above: Δt = h/4), beside the run they vary:",
+              "", "| run | h/d | Δt/(d/v) | ⟨F⟩ | σ_F ± SE (halves) | ΔL (spacings) | η̃ stationary | renewals |",
+              "|---|---|---|---|---|---|---|---|"]
+        listed = []
+        for c in checks:
+            base = [r for r in rows if r["phi0"] == c["phi0"] and r["h"] == c["h"] and r not in listed]
+            listed += base
+            for r, label in [(b, "reference (9 mm/s, Δt = h/4)") for b in base] + [(c, c["check"])]:
+                halves = ", ".join(f"{s:.4f}" for s in r["sigma_F_halves"]) or "—"
+                dl = (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in r['spacings_d'])})" if r["delta_L_d"]
+                      else "steady")
+                L.append(f"| {label} | {r['h']:g} | {r['dt']:g} | {r['F_mean']:.3f} | {r['sigma_F']:.4f} ± "
+                         f"{_f(r['sigma_F_se'], '.4f')} ({halves}) | {dl} | "
+                         f"{_f(r['stationary_fraction_resolved'], '.3f')} | {r['renewals']} |")
     L += ["", "Runs taken from the fem_mesh_convergence studies:", ""]
-    L += sorted({f"- {r['reused_from']}" for r in rows if r.get("reused_from")})
+    L += sorted({f"- {r['reused_from']}" for r in list(rows) + list(checks) if r.get("reused_from")})
     return "\n".join(L) + "\n"
 
 
@@ -262,17 +294,18 @@ def main(argv=None):
             if failed:
                 raise InputError(f"run at φ0 = {failed[0]['phi0']} failed: {failed[0]['error']}")
             rows = [measures(r) for r in runs]
+            checks = [] if a.quick else [measures(r) for r in check_runs()]
             doc = {"meta": {"mode": "quick" if a.quick else "full",
                             "command": "python validation/fem_overnonlocal_transition.py" + (" --quick" if a.quick else ""),
                             "filter_length": ELL, "filter_weight": M, "distance_d": DISTANCE, "dt_per_h": DT_PER_H,
                             "wall_s": time.perf_counter() - t0, "started_utc": time.strftime("%Y-%m-%d %H:%M:%S",
                                                                                              time.gmtime(time.time()))},
-                   "rows": rows}
+                   "rows": rows, "checks": checks}
     except (variant_runs.Refused, InputError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     rows = doc["rows"]
-    md = markdown(rows, doc["meta"])
+    md = markdown(rows, doc["meta"], doc.get("checks", []))
     FIG.mkdir(parents=True, exist_ok=True)
     figure(rows, stem.with_suffix(".png.tmp"))
     stem.with_suffix(".png.tmp").replace(stem.with_suffix(".png"))
