@@ -129,6 +129,16 @@ def _f(v, fmt):
     return "—" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
 
 
+def _sigma_cell(r):
+    halves = ", ".join(f"{s:.4f}" for s in r["sigma_F_halves"]) or "—"
+    return f"{r['sigma_F']:.4f} ± {_f(r['sigma_F_se'], '.4f')} ({halves})"
+
+
+def _delta_L_cell(r):
+    return (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in r['spacings_d'])})" if r["delta_L_d"]
+            else "steady")
+
+
 def markdown(rows, meta, checks=()):
     L = [f"The over-nonlocal transition ({meta['mode']} mode, `{meta['command']}`): the paper's law on the 16-grain "
          f"plate, μ_eff of {M:g} φ̄ − {M - 1:g} φ with ℓ = {ELL:g} d, tan ψ on φ, fixed top, Δt = {DT_PER_H:g} h, "
@@ -141,13 +151,9 @@ def markdown(rows, meta, checks=()):
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         wg = r["wedge"]
-        halves = ", ".join(f"{s:.4f}" for s in r["sigma_F_halves"]) or "—"
-        dl = (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in r['spacings_d'])})" if r["delta_L_d"]
-              else "steady")
         ren = f"{r['renewals']}" + (f" ({r['renewal_spacing_d']:.2f})" if r["renewal_spacing_d"] else "")
         L.append(f"| {r['h']:g} | {r['phi0']:g} | {r['phi0_minus_phi_c']:+.3f} | {r['F_mean']:.3f} | "
-                 f"{r['sigma_F']:.4f} ± {_f(r['sigma_F_se'], '.4f')} ({halves}) | {dl} | "
-                 f"{r['theta_range_deg'][0]:.1f}–{r['theta_range_deg'][1]:.1f} | "
+                 f"{_sigma_cell(r)} | {_delta_L_cell(r)} | {r['theta_range_deg'][0]:.1f}–{r['theta_range_deg'][1]:.1f} | "
                  f"{_f(r['stationary_fraction_resolved'], '.3f')} | {ren} | "
                  f"{_f(r['front_speed_median_v'], '.2f')}; {_f(r['co_moving_share'], '.2f')} | "
                  f"{wg['sigma_F']:.3f} | {_f(wg['delta_L_d'], '.2f')} | {wg['F_min']:.2f}–{wg['F_max']:.2f} | "
@@ -168,12 +174,8 @@ def markdown(rows, meta, checks=()):
             base = [r for r in rows if r["phi0"] == c["phi0"] and r["h"] == c["h"] and r not in listed]
             listed += base
             for r, label in [(b, "reference (9 mm/s, Δt = h/4)") for b in base] + [(c, c["check"])]:
-                halves = ", ".join(f"{s:.4f}" for s in r["sigma_F_halves"]) or "—"
-                dl = (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in r['spacings_d'])})" if r["delta_L_d"]
-                      else "steady")
-                L.append(f"| {label} | {r['h']:g} | {r['dt']:g} | {r['F_mean']:.3f} | {r['sigma_F']:.4f} ± "
-                         f"{_f(r['sigma_F_se'], '.4f')} ({halves}) | {dl} | "
-                         f"{_f(r['stationary_fraction_resolved'], '.3f')} | {r['renewals']} |")
+                L.append(f"| {label} | {r['h']:g} | {r['dt']:g} | {r['F_mean']:.3f} | {_sigma_cell(r)} | "
+                         f"{_delta_L_cell(r)} | {_f(r['stationary_fraction_resolved'], '.3f')} | {r['renewals']} |")
     L += ["", "Runs taken from the fem_mesh_convergence studies:", ""]
     L += sorted({f"- {r['reused_from']}" for r in list(rows) + list(checks) if r.get("reused_from")})
     return "\n".join(L) + "\n"
