@@ -116,11 +116,7 @@ def measures(r):
     fm = ft.front_measures({"x_d": r["x_d"], "eta_resolved_d": r["eta_resolved_d"], "window_d": WINDOW * x[-1]})
     out.update({k: fm[k] for k in ("stationary_fraction_resolved", "renewals", "renewal_spacing_d",
                                    "front_speed_median_v", "co_moving_share")})
-    wg = ft.wedge_reference(sc)
-    s = sc.force_scale
-    out["wedge"] = {"periodic": wg["periodic"], "delta_L_d": wg["delta_L_over_d"], "sigma_F": wg["sigma_F_N"] / s,
-                    "F_min": wg["F_min_N"] / s, "F_max": wg["F_max_N"] / s, "F_mean": wg["F_mean_N"] / s,
-                    "theta_deg": [wg["theta_min_deg"], wg["theta_max_deg"]], "raw": wg}
+    out["wedge"] = wedge_cycle(r["phi0"])
     out["record"] = {"x_d": r["x_d"], "F": r["F"], "theta_deg": r["theta_deg"]}
     return out
 
@@ -203,7 +199,7 @@ def figure(rows, path):
     levels = sorted({r["h"] for r in rows}, reverse=True)
     sc = scene(0.63)
     grid = np.linspace(0.575, 0.635, 61)
-    wedge_grid = [measures_wedge(p) for p in grid]
+    wedge_grid = [wedge_cycle(p) for p in grid]
     dphi = grid - sc.material.phi_c
     a = ax[0, 0]
     a.plot(dphi, [w["sigma_F"] for w in wedge_grid], "k-", lw=1, label="wedge cycle, same law")
@@ -256,11 +252,15 @@ def figure(rows, path):
     plt.close(fig)
 
 
-def measures_wedge(phi0):
+def wedge_cycle(phi0):
+    """The wedge model's cycle for the law at ``phi0`` (fem_transition.wedge_reference), forces in ρgWd²; ``raw``:
+    fem_transition's own dict, in N."""
     sc = scene(phi0)
     wg = ft.wedge_reference(sc)
     s = sc.force_scale
-    return {"periodic": wg["periodic"], "delta_L_d": wg["delta_L_over_d"], "sigma_F": wg["sigma_F_N"] / s}
+    return {"periodic": wg["periodic"], "delta_L_d": wg["delta_L_over_d"], "sigma_F": wg["sigma_F_N"] / s,
+            "F_min": wg["F_min_N"] / s, "F_max": wg["F_max_N"] / s, "F_mean": wg["F_mean_N"] / s,
+            "theta_deg": [wg["theta_min_deg"], wg["theta_max_deg"]], "raw": wg}
 
 
 def trajectory(a, r):
