@@ -265,11 +265,11 @@ def wedge_cycle(phi0):
 
 def trajectory(a, r):
     """(d): fem_transition's (θ, F_D) panel for one run (its record in N, the wedge's curves for its φ0)."""
-    s = scene(r["phi0"]).force_scale
+    sc = scene(r["phi0"])
     x = np.asarray(r["record"]["x_d"])
-    F = np.asarray(r["record"]["F"]) * s
+    F = np.asarray(r["record"]["F"]) * sc.force_scale
     w = x >= WINDOW * x[-1] - 1e-9
-    run = {"phi0": r["phi0"], "wedge": r["wedge"]["raw"], "wall_friction": scene(r["phi0"]).plate.wall_friction,
+    run = {"phi0": r["phi0"], "wedge": r["wedge"]["raw"], "wall_friction": sc.plate.wall_friction,
            "F_D_max_N": float(analysis.drag_force(x[w], F[w]).max()),
            "record": {"x_d": x.tolist(), "F_N": F.tolist(), "theta_deg": r["record"]["theta_deg"],
                       "window_d": WINDOW * x[-1]}}
@@ -284,7 +284,7 @@ def main(argv=None):
     p.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
     a = p.parse_args(argv)
     stem = FIG / ("fem_overnonlocal_transition" + ("_quick" if a.quick else ""))
-    t0 = time.perf_counter()
+    t0, started = time.perf_counter(), time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
     try:
         if a.replot:
             if not stem.with_suffix(".json").exists():
@@ -300,8 +300,7 @@ def main(argv=None):
             doc = {"meta": {"mode": "quick" if a.quick else "full",
                             "command": "python validation/fem_overnonlocal_transition.py" + (" --quick" if a.quick else ""),
                             "filter_length": ELL, "filter_weight": M, "distance_d": DISTANCE, "dt_per_h": DT_PER_H,
-                            "wall_s": time.perf_counter() - t0, "started_utc": time.strftime("%Y-%m-%d %H:%M:%S",
-                                                                                             time.gmtime(time.time()))},
+                            "wall_s": time.perf_counter() - t0, "started_utc": started},
                    "rows": rows, "checks": checks}
     except (variant_runs.Refused, InputError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -314,7 +313,8 @@ def main(argv=None):
     if not a.replot:
         stem.with_suffix(".json.tmp").write_text(json.dumps(doc, indent=1))
         stem.with_suffix(".json.tmp").replace(stem.with_suffix(".json"))
-    stem.with_suffix(".md").write_text(md)
+    stem.with_suffix(".md.tmp").write_text(md)
+    stem.with_suffix(".md.tmp").replace(stem.with_suffix(".md"))
     print(md)
     return 0
 
