@@ -102,7 +102,7 @@ def transport_rows():
 
     m = rectangle_mesh(20, 20)
     D = Discretisation(m)
-    F = D.face_fluxes(D.ub.project(lambda x: np.array([0.5 + x[1], 0.0 * x[0]])))
+    F = D.face_fluxes(D.velocity_dofs(lambda x: np.array([0.5 + x[1], 0.0 * x[0]])))
     tr = Transport(m)
     xc, zc = m.p[0, m.t].mean(0), m.p[1, m.t].mean(0)
     phi0 = 0.58 + 0.04 * np.exp(-((xc - 0.6) ** 2 + (zc - 0.5) ** 2) / 0.01)

@@ -163,6 +163,17 @@ class Discretisation:
     def dof_locations(self) -> np.ndarray:
         return self.ub.doflocs
 
+    def velocity_dofs(self, fun) -> np.ndarray:
+        """The P2 (+bubble) velocity closest in L2 to ``fun(x) -> (2, ...)`` (verification data).
+
+        Projected with a quadrature exact for the element's mass matrix (degree 6): at this basis's
+        quadrature order (4 by default) the cubic bubble makes the projection singular, and
+        ``self.ub.project`` returns dofs that match ``fun`` at the quadrature points but not on the
+        facets, so their fluxes would be wrong."""
+        from skfem import Basis
+
+        return Basis(self.mesh, self.ub.elem, intorder=6).project(fun)
+
     def face_fluxes(self, u: np.ndarray):
         """Exact outward normal fluxes int_F u.n of the P2 (+bubble) velocity through every facet.
 

@@ -163,6 +163,12 @@ def _settings(scene):
     if not f.creep_dilates and f.rheology != "nonlocal":
         raise InputError("fem.creep_dilates = false needs fem.rheology = 'nonlocal' (the local law has no "
                          "creep below its yield threshold); allowed with 'local': true")
+    if f.transport == "muscl" and f.top != "fixed":
+        raise InputError("fem.transport = 'muscl' needs fem.top = 'fixed' (the moving top's transport on the "
+                         "moved mesh is upwind only); allowed with 'moving': 'upwind'")
+    if f.transport == "muscl" and f.cfl > 0.5:
+        raise InputError(f"fem.cfl = {f.cfl:g} with fem.transport = 'muscl': its limited reconstruction stays "
+                         "bounded only up to 0.5; allowed: 0 < fem.cfl <= 0.5")
     return f, H
 
 
@@ -224,7 +230,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         return HelmholtzFilter(mesh, f.filter_length, f.filter_weight, f.filter_dilatancy) if f.filter_length > 0 else (lambda x: (x, x))
 
     solver = make_solver(prob)
-    tr = Transport(prob.mesh)
+    tr = Transport(prob.mesh, order=2 if f.transport == "muscl" else 1)
     filt = make_filter(prob.mesh)
     moving = f.top == "moving"
     if moving:

@@ -78,6 +78,10 @@ SETTINGS: dict[str, Field] = {
     "max_iterations": Field(int, 2000, "", "most nonlinear iterations per step", low=1, high=1000000),
     "cfl": Field(float, 0.5, "", "Courant number of the explicit upwind transport of phi "
                  "(sub-steps are taken when a step would exceed it)", low=0.0, low_open=True, high=1.0),
+    "transport": Field(str, "upwind", "", "scheme of the phi transport: 'upwind' (first order, numerical "
+                       "diffusion of speed times h / 2) or 'muscl' (limited linear reconstruction with Heun's step, second "
+                       "order on smooth fields, bounded for cfl <= 0.5; fixed top only)",
+                       choices=("upwind", "muscl")),
     "time_step": Field(float, 0.08, "d/v", "time step of the quasi-static march (plate travel per step "
                        "in plate depths)", low=1e-5, high=1.0, low_open=False),
     "output_interval": Field(float, 0.25, "d", "plate travel between field outputs (XDMF, PNG)",

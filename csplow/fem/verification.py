@@ -138,8 +138,10 @@ def _source(x, z, t):
     return dpt + u[0] * dpx + u[1] * dpz + ph * div
 
 
-def solve_transport_mms(n: int, T: float = 0.25, cfl: float = 0.4):
-    """Upwind FV transport with the CCR face fluxes of an interpolated velocity, to time T.
+def solve_transport_mms(n: int, T: float = 0.25, cfl: float = 0.4, order: int = 1):
+    """FV transport (``order`` 1: upwind, 2: limited MUSCL with Heun's step) with the CCR face fluxes of
+    an interpolated velocity, to time T. The source and the inflow values are taken at each step's
+    midpoint time, which Heun's step needs for its second order (the plow's inflow value is constant).
 
     Returns h, the L1 error of the element averages at T (against the exact cell means) and the
     mass balance defect |M(T) - M(0) - (in - out) - int source| / M(0) (round-off)."""
@@ -149,9 +151,9 @@ def solve_transport_mms(n: int, T: float = 0.25, cfl: float = 0.4):
 
     m = rectangle_mesh(n, n)
     D = Discretisation(m, intorder=4)
-    u = D.ub.project(lambda x: _vel(x[0], x[1]))
+    u = D.velocity_dofs(lambda x: _vel(x[0], x[1]))
     F = D.face_fluxes(u)
-    tr = Transport(m)
+    tr = Transport(m, order)
     X, Z = D.xq
     cell_mean = lambda fun: (fun * D.w).sum(1) / D.area
     phi = cell_mean(_phi_t(X, Z, 0.0))
@@ -164,8 +166,8 @@ def solve_transport_mms(n: int, T: float = 0.25, cfl: float = 0.4):
     t = 0.0
     tot_out = tot_in = src = 0.0
     for _ in range(nsteps):
-        s = cell_mean(_source(X, Z, t))
-        phi, o, i = tr.step(phi, F, dt, _phi_t(mid[0], mid[1], t), source=s)
+        s = cell_mean(_source(X, Z, t + 0.5 * dt))
+        phi, o, i = tr.step(phi, F, dt, _phi_t(mid[0], mid[1], t + 0.5 * dt), source=s)
         tot_out += o
         tot_in += i
         src += dt * np.sum(s * tr.area)

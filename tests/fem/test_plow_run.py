@@ -69,6 +69,10 @@ def test_bad_setting_is_input_error():
         run(sc.with_values({"fem.filter_weight": 2.0}), out_dir=None)
     with pytest.raises(InputError, match="fem.filter_dilatancy = 'local' chooses for a filter that is off"):
         run(sc.with_values({"fem.filter_dilatancy": "local"}), out_dir=None)
+    with pytest.raises(InputError, match="fem.transport = 'muscl' needs fem.top = 'fixed'"):
+        run(sc.with_values({"fem.transport": "muscl", "fem.top": "moving"}), out_dir=None)
+    with pytest.raises(InputError, match="fem.cfl = 0.9 with fem.transport = 'muscl'"):
+        run(sc.with_values({"fem.transport": "muscl", "fem.cfl": 0.9}), out_dir=None)
 
 
 @pytest.mark.parametrize("theta", [30.0, 45.0, 60.0])

@@ -1,6 +1,7 @@
-"""phi transport: manufactured solution (first-order upwind), mass conservation, bounds."""
+"""phi transport: manufactured solution (first-order upwind, second-order MUSCL), mass conservation, bounds."""
 
 import numpy as np
+import pytest
 
 from csplow.fem.discrete import Discretisation
 from csplow.fem.mesh import rectangle_mesh
@@ -9,32 +10,52 @@ from csplow.fem.verification import observed_orders, solve_transport_mms
 
 
 def test_transport_mms_first_order_and_conservative():
-    """L1 error of the cell averages falls at least like h^0.8 over 8 -> 64 cells per side (upwind
-    FV is first order) and the mass balance closes to round-off (1e-13)."""
+    """L1 error of the cell averages falls at least like h^0.85 over 8 -> 64 cells per side (upwind
+    FV is first order; measured 0.88, 0.95, 0.97 per halving) and the mass balance closes to
+    round-off (1e-13)."""
     res = [solve_transport_mms(n) for n in (8, 16, 32, 64)]
     h = [r["h"] for r in res]
     e = [r["e_L1"] for r in res]
     overall = np.log(e[0] / e[-1]) / np.log(h[0] / h[-1])
-    assert overall > 0.8, (e, observed_orders(h, e))
+    assert overall > 0.85, (e, observed_orders(h, e))
     assert all(r["mass_defect"] < 1e-13 for r in res)
 
 
-def test_bounded_in_divergence_free_flow():
+def test_muscl_mms_second_order_and_conservative():
+    """The limited MUSCL scheme with Heun's step: the L1 error falls like h^2 on the smooth manufactured
+    solution (measured 1.99, 2.01 over 16 -> 64 cells per side; > 1.8 asserted) although its limiter is
+    active, and it is below upwinding's on every level; mass closes to round-off."""
+    res = [solve_transport_mms(n, order=2) for n in (16, 32, 64)]
+    h = [r["h"] for r in res]
+    e = [r["e_L1"] for r in res]
+    assert np.all(observed_orders(h, e) > 1.8), (e, observed_orders(h, e))
+    assert all(r["mass_defect"] < 1e-13 for r in res)
+    assert e[-1] < 0.1 * solve_transport_mms(64)["e_L1"]
+
+
+@pytest.mark.parametrize("order, cfl", [(1, 0.9), (2, 0.5)])
+@pytest.mark.parametrize("field", ["smooth", "step"])
+def test_bounded_in_divergence_free_flow(order, cfl, field):
     """With div u = 0 (u = (0.5 + z, 0), exactly representable) phi stays inside [min, max] of its
-    initial and inflow values, and interior mass changes only by the boundary fluxes."""
+    initial and inflow values, for a smooth bump and for a step (where MUSCL's limiter must act), and
+    interior mass changes only by the boundary fluxes. MUSCL at its largest allowed cfl, 0.5 (it
+    overshoots by 4e-5 on the step at 0.9)."""
     m = rectangle_mesh(20, 20)
     D = Discretisation(m)
-    u = D.ub.project(lambda x: np.array([0.5 + x[1], 0.0 * x[0]]))
+    u = D.velocity_dofs(lambda x: np.array([0.5 + x[1], 0.0 * x[0]]))
     F = D.face_fluxes(u)
-    tr = Transport(m)
+    tr = Transport(m, order)
     xc = m.p[0, m.t].mean(0)
     zc = m.p[1, m.t].mean(0)
-    phi = 0.58 + 0.04 * np.exp(-((xc - 0.3) ** 2 + (zc - 0.5) ** 2) / 0.01)
+    if field == "smooth":
+        phi = 0.58 + 0.04 * np.exp(-((xc - 0.3) ** 2 + (zc - 0.5) ** 2) / 0.01)
+    else:
+        phi = np.where(np.abs(xc - 0.4) < 0.1, 0.62, 0.55)
     lo, hi = min(phi.min(), 0.6), max(phi.max(), 0.6)
     M0 = np.sum(phi * tr.area)
     tot = 0.0
     for _ in range(40):
-        phi, o, i, n = tr.advance(phi, F, 0.02, 0.6, cfl=0.9)
+        phi, o, i, n = tr.advance(phi, F, 0.02, 0.6, cfl=cfl)
         tot += i - o
         assert phi.min() >= lo - 1e-14 and phi.max() <= hi + 1e-14
     assert abs(np.sum(phi * tr.area) - M0 - tot) < 1e-13 * M0
@@ -44,7 +65,7 @@ def test_cfl_substeps():
     """A step beyond the CFL limit is split into sub-steps that each respect it."""
     m = rectangle_mesh(10, 10)
     D = Discretisation(m)
-    F = D.face_fluxes(D.ub.project(lambda x: np.array([2.0 + 0 * x[0], 0 * x[0]])))
+    F = D.face_fluxes(D.velocity_dofs(lambda x: np.array([2.0 + 0 * x[0], 0 * x[0]])))
     tr = Transport(m)
     dtmax = tr.max_dt(F, 0.5)
     _, _, _, n = tr.advance(np.full(m.t.shape[1], 0.6), F, 5 * dtmax, 0.6, cfl=0.5)
