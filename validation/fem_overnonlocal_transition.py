@@ -15,10 +15,12 @@ speed of the front between them and the share of steps it is carried with the pl
 model's cycle for the same friction law (fem_transition.wedge_reference). Forces in ρgWd² (ρ = φ0 ρ_s), lengths
 in d. See docs/localisation.md "The over-nonlocal transition on two levels".
 
-    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot]
+    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot] [--transport muscl]
 
 Writes docs/figures/fem_overnonlocal_transition.{json,md,png} (--quick: ..._quick.*, two φ0 on h = 0.14 d,
-16 steps, run here rather than taken from the studies).
+16 steps, run here rather than taken from the studies; --transport muscl: ..._muscl.*, the runs made with the
+second-order φ transport, fem.transport = "muscl", on up to four levels, with the observed orders at the φ0 run
+on three or more).
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from csplow.errors import InputError
 
 import fem_transition as ft
 import variant_runs  # validation/variant_runs.py, beside this script
-from fem_mesh_convergence import event_spacings, half_window_sigma, one, oscillates
+from fem_mesh_convergence import convergence, event_spacings, half_window_sigma, one, oscillates
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -46,9 +48,14 @@ DISTANCE, DT_PER_H = 6.0, 0.25
 PLATE = {"plate.depth": 0.004096, "plate.speed": 0.009}  # 16 grains deep, the paper's Froude number
 LAW = {"fem.tolerance": 5e-4, "fem.anderson": 5, "fem.max_iterations": 20000, "fem.filter_weight": M,
        "fem.filter_dilatancy": "local"}
-# the studies that hold the runs, per mesh level h/d (each run: its φ0 in the study)
-RUNS = {0.05: ["onl-m2-local-l0.05-phi0", "onl-m2-local-l0.05-levels"],
-        0.035: ["onl-m2-local-l0.05-phi0-h0.035b", "onl-m2-local-l0.05-phi0-h0.035", "onl-m2-local-l0.05-h0.035"]}
+# the studies that hold the runs, per φ transport (fem.transport) and mesh level h/d (each run: its φ0 in the study)
+RUNS = {"upwind": {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.05-h0.07"],
+                   0.05: ["onl-m2-local-l0.05-phi0", "onl-m2-local-l0.05-levels"],
+                   0.035: ["onl-m2-local-l0.05-phi0-h0.035b", "onl-m2-local-l0.05-phi0-h0.035",
+                           "onl-m2-local-l0.05-h0.035"]},
+        "muscl": {0.1: ["onl-m2-local-l0.05-muscl-coarse"], 0.07: ["onl-m2-local-l0.05-muscl-coarse"],
+                  0.05: ["onl-m2-local-l0.05-muscl-phi0", "onl-m2-local-l0.05-muscl-h0.05"],
+                  0.035: ["onl-m2-local-l0.05-muscl-phi0-h0.035", "onl-m2-local-l0.05-muscl-h0.035"]}}
 # at φ0 = 0.63: the plate speed (2 and 8 cm/s on the paper's 8 cm plate at its Froude number) and the time step
 CHECKS = [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
           ("v = 18 mm/s", "onl-m2-local-l0.05-v0.018", {"plate.speed": 0.018}, DT_PER_H),
@@ -62,9 +69,14 @@ def scene(phi0):
     return load_scene("paper-bulk").with_values({**PLATE, "material.phi0": phi0})
 
 
-def _want(dt_per_h=DT_PER_H, **changes):
+def _law(transport):
+    """The law's settings; the upwind runs predate fem.transport and hold its default by leaving it out."""
+    return LAW if transport == "upwind" else {**LAW, "fem.transport": transport}
+
+
+def _want(dt_per_h=DT_PER_H, transport="upwind", **changes):
     return {"scene": "paper-bulk", "top": "fixed", "distance_d": DISTANCE, "dt_per_h": dt_per_h,
-            "filter_length": ELL, "overrides": variant_runs.as_floats({**PLATE, **LAW, **changes})}
+            "filter_length": ELL, "overrides": variant_runs.as_floats({**PLATE, **_law(transport), **changes})}
 
 
 def _study_rows(tag, want, h=None):
@@ -80,9 +92,10 @@ def _study_rows(tag, want, h=None):
             if r.get("complete") and r["law"] == "filtered" and (h is None or r["h"] == h)]
 
 
-def stored_runs():
-    """Every complete run of ``RUNS``, checked against this study's law, plate, drag and time step."""
-    rows = [r for h, tags in RUNS.items() for tag in tags for r in _study_rows(tag, _want(), h)]
+def stored_runs(transport="upwind"):
+    """Every complete run of ``RUNS[transport]``, checked against this study's law, plate, drag and time step."""
+    rows = [r for h, tags in RUNS[transport].items() for tag in tags
+            for r in _study_rows(tag, _want(transport=transport), h)]
     return sorted(rows, key=lambda r: (-r["h"], r["phi0"]))
 
 
@@ -92,9 +105,9 @@ def check_runs():
             for r in _study_rows(tag, _want(c, **changes))]
 
 
-def quick_runs():
+def quick_runs(transport="upwind"):
     return [one("paper-bulk", p, QUICK["h"], "filtered", ELL, DISTANCE, DT_PER_H * QUICK["h"], QUICK["steps"], 4,
-                "fixed", {**PLATE, **LAW}) for p in QUICK["phi0"]]
+                "fixed", {**PLATE, **_law(transport)}) for p in QUICK["phi0"]]
 
 
 def measures(r):
@@ -108,7 +121,8 @@ def measures(r):
            "spacings_d": event_spacings(r).tolist() if oscillates(r) else [],
            "theta_range_deg": [float(theta[w].min()), float(theta[w].max())],
            "band_width": r["band_width"], "cpu_s": r["cpu_s"], "elements": r["elements"],
-           "reused_from": r.get("reused_from"), "travel_d": float(x[-1]), "dt": r["dt"], "check": r.get("check")}
+           "reused_from": r.get("reused_from"), "travel_d": float(x[-1]), "dt": r["dt"], "check": r.get("check"),
+           "complete": True}
     try:
         out["sigma_F_se"] = analysis.sigma_F_standard_error(x[w], analysis.drag_force(x[w], F[w]))
     except analysis.AnalysisError:
@@ -137,7 +151,8 @@ def _delta_L_cell(r):
 
 def markdown(rows, meta, checks=()):
     L = [f"The over-nonlocal transition ({meta['mode']} mode, `{meta['command']}`): the paper's law on the 16-grain "
-         f"plate, μ_eff of {M:g} φ̄ − {M - 1:g} φ with ℓ = {ELL:g} d, tan ψ on φ, fixed top, Δt = {DT_PER_H:g} h, "
+         f"plate, μ_eff of {M:g} φ̄ − {M - 1:g} φ with ℓ = {ELL:g} d, tan ψ on φ, φ transport "
+         f"{meta.get('transport', 'upwind')}, fixed top, Δt = {DT_PER_H:g} h, "
          f"{DISTANCE:g} d; measured over x ≥ {WINDOW:g} of the drag. σ_F ± its batch-means error (each half of the "
          "window); ΔL with the spacings of the crossings; η̃: the resolved front at half depth (stationary share, "
          "renewals n (spacing), median lab-frame speed u_η/v between them, share carried with the plate). Wedge: the "
@@ -160,6 +175,7 @@ def markdown(rows, meta, checks=()):
         dl = _f(b["delta_L_d"] / a["delta_L_d"], ".2f") if a["delta_L_d"] and b["delta_L_d"] else "—"
         L.append(f"| {a['phi0']:g} | {a['h']:g} → {b['h']:g} | {100 * (b['F_mean'] / a['F_mean'] - 1):+.1f} % | "
                  f"{b['sigma_F'] / max(a['sigma_F'], 1e-12):.2f} | {dl} |")
+    L += orders_markdown(rows)
     if checks:
         L += ["", "At φ0 = 0.63, the plate speed (4.5 and 18 mm/s: 2 and 8 cm/s on the paper's plate at its Froude "
               "number; the runs above: 9 mm/s) and the time step (the runs above: Δt = h/4), beside the run they vary:",
@@ -177,6 +193,26 @@ def markdown(rows, meta, checks=()):
     return "\n".join(L) + "\n"
 
 
+def orders_markdown(rows):
+    """Observed orders and extrapolated limits at each φ0 run on three levels or more."""
+    multi = sorted({r["phi0"] for r in rows if sum(q["phi0"] == r["phi0"] for q in rows) >= 3})
+    if not multi:
+        return []
+    L = ["", "Observed orders (Richardson, fem_mesh_convergence.observed_order, on successive triples of levels; — "
+         "where the changes alternate in sign) and the limit extrapolated from the finest triple:", "",
+         "| φ0 | quantity | h/d | values | changes | orders | extrapolated |", "|---|---|---|---|---|---|---|"]
+    for p in multi:
+        rs = [r for r in rows if r["phi0"] == p]
+        for key, name in (("F_mean", "⟨F⟩"), ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
+            c = convergence(rs, key)
+            if len(c["q"]) < 2:
+                continue
+            L.append(f"| {p:g} | {name} | {', '.join(f'{h:g}' for h in c['h'])} | "
+                     f"{', '.join(f'{q:.3f}' for q in c['q'])} | {', '.join(f'{d:+.3f}' for d in c['changes'])} | "
+                     f"{', '.join(_f(o, '.2f') for o in c['orders']) or '—'} | {_f(c.get('extrapolated'), '.3f')} |")
+    return L
+
+
 def level_pairs(rows):
     """(coarser, finer) pairs of successive levels at each φ0 run on more than one."""
     by = {}
@@ -189,7 +225,7 @@ def level_pairs(rows):
     return pairs
 
 
-def figure(rows, path):
+def figure(rows, path, transport="upwind"):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -246,7 +282,7 @@ def figure(rows, path):
     dense = max(rows, key=lambda r: (r["phi0"], -r["h"]))
     trajectory(ax[1, 1], dense)
     fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, over-nonlocal strength (ℓ = {ELL:g} d, m = {M:g}, "
-                 "local dilatancy): the transition on two levels")
+                 f"local dilatancy, {transport} φ transport): the transition on {len(levels)} levels")
     fig.tight_layout()
     fig.savefig(path, dpi=150, format="png")
     plt.close(fig)
@@ -282,8 +318,11 @@ def main(argv=None):
     p.add_argument("--quick", action="store_true", help=f"φ0 = {QUICK['phi0']} on h = {QUICK['h']} d, "
                    f"{QUICK['steps']} steps, run here")
     p.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
+    p.add_argument("--transport", choices=sorted(RUNS), default="upwind",
+                   help="the φ transport of the runs (fem.transport; default upwind)")
     a = p.parse_args(argv)
-    stem = FIG / ("fem_overnonlocal_transition" + ("_quick" if a.quick else ""))
+    stem = FIG / ("fem_overnonlocal_transition" + ("" if a.transport == "upwind" else f"_{a.transport}")
+                  + ("_quick" if a.quick else ""))
     t0, started = time.perf_counter(), time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
     try:
         if a.replot:
@@ -291,14 +330,15 @@ def main(argv=None):
                 raise variant_runs.Refused(f"--replot: {stem.name}.json is missing; run the study first")
             doc = json.loads(stem.with_suffix(".json").read_text())
         else:
-            runs = quick_runs() if a.quick else stored_runs()
+            runs = quick_runs(a.transport) if a.quick else stored_runs(a.transport)
             failed = [r for r in runs if r.get("error")]
             if failed:
                 raise InputError(f"run at φ0 = {failed[0]['phi0']} failed: {failed[0]['error']}")
             rows = [measures(r) for r in runs]
-            checks = [] if a.quick else [measures(r) for r in check_runs()]
-            doc = {"meta": {"mode": "quick" if a.quick else "full",
-                            "command": "python validation/fem_overnonlocal_transition.py" + (" --quick" if a.quick else ""),
+            checks = [] if a.quick or a.transport != "upwind" else [measures(r) for r in check_runs()]
+            doc = {"meta": {"mode": "quick" if a.quick else "full", "transport": a.transport,
+                            "command": "python validation/fem_overnonlocal_transition.py" + (" --quick" if a.quick else "")
+                            + ("" if a.transport == "upwind" else f" --transport {a.transport}"),
                             "filter_length": ELL, "filter_weight": M, "distance_d": DISTANCE, "dt_per_h": DT_PER_H,
                             "wall_s": time.perf_counter() - t0, "started_utc": started},
                    "rows": rows, "checks": checks}
@@ -308,7 +348,7 @@ def main(argv=None):
     rows = doc["rows"]
     md = markdown(rows, doc["meta"], doc.get("checks", []))
     FIG.mkdir(parents=True, exist_ok=True)
-    figure(rows, stem.with_suffix(".png.tmp"))
+    figure(rows, stem.with_suffix(".png.tmp"), doc["meta"].get("transport", "upwind"))
     stem.with_suffix(".png.tmp").replace(stem.with_suffix(".png"))
     if not a.replot:
         stem.with_suffix(".json.tmp").write_text(json.dumps(doc, indent=1))

@@ -52,6 +52,17 @@ def test_solid_mass_conserved(short_run):
     assert r.extra["solid_mass_balance_defect"] < 1e-12
 
 
+def test_muscl_transport_in_the_plow_conserves_mass(short_run):
+    """The second-order transport in the plow: the solid balance closes to round-off; the first step (solved
+    before any transport) is the upwind run's to 1e-6 (5e-9 measured: the threaded solves' round-off), and the forces stay within 2 % of it over three
+    steps (the schemes differ by the upwind diffusion only)."""
+    sc, r_up, _ = short_run
+    r = run(sc.with_values({"fem.transport": "muscl"}), out_dir=None)
+    assert r.extra["solid_mass_balance_defect"] < 1e-12
+    assert abs(r.F_x[0] / r_up.F_x[0] - 1.0) < 1e-6
+    assert np.all(np.abs(r.F_x / r_up.F_x - 1.0) < 0.02)
+
+
 def test_bad_setting_is_input_error():
     sc = load_scene("paper-bulk").with_values({"model": "fem"})
     with pytest.raises(InputError, match="fem.mesh_h"):
