@@ -348,6 +348,43 @@ def sigma_F_standard_error(x, F_D, hysteresis: float = 0.0) -> float | None:
     return se_var / (2.0 * sigma)
 
 
+def mean_force_standard_error(x, F, F_D=None, hysteresis: float = 0.0) -> float | None:
+    """Standard error of the mean force ⟨F⟩ of a record, by batch means over its load–release cycles: the
+    batches are the stretches between consecutive :func:`event_crossings` of ``F_D`` (default: F less its
+    cubic drift, :func:`remove_drift`), and their means are of F itself. With F̄_i the mean over the n_i
+    samples of cycle i (m cycles, N = Σ n_i) and F̄ = Σ n_i F̄_i / N,
+    SE(⟨F⟩)² = m/(m − 1) · Σ (n_i/N)² (F̄_i − F̄)².
+    It is the error to weigh a change of ⟨F⟩ between two runs (mesh levels, schemes) against: a record's
+    samples are correlated over a cycle, its cycles close to independent. ``None`` below three event
+    crossings (two cycles); 0 where every cycle has the same mean. Checked against the spread of ⟨F⟩ over
+    many records of random events in ``tests/test_analysis.py``.
+
+    A sawtooth dropping at x = 1, 2, 3 whose second whole tooth sits 0.3 higher (means 0.5 and 0.8, each
+    half the batches' samples: SE² = 2 · 2 · (1/2)² · 0.15² = 0.0225):
+
+    >>> x = np.linspace(0.0, 3.999, 4000)
+    >>> F = np.mod(x, 1.0) + np.where(np.floor(x) == 2, 0.3, 0.0)
+    >>> round(mean_force_standard_error(x, F, F_D=np.mod(x, 1.0)), 3)
+    0.15
+    """
+    x = _displacement(x)
+    F = _as_record("force", F, x.size)
+    F_D = remove_drift(x, F) if F_D is None else _as_record("F_D", F_D, x.size)
+    c = event_crossings(x, F_D, hysteresis)
+    if c.size < 3:
+        return None
+    cycle = np.searchsorted(c, x, side="right")  # 1 … m inside the cycles
+    inside = (cycle >= 1) & (cycle < c.size)
+    n = np.bincount(cycle[inside], minlength=c.size)[1:]
+    keep = n > 0
+    means = np.bincount(cycle[inside], weights=F[inside], minlength=c.size)[1:][keep] / n[keep]
+    n, m = n[keep], int(keep.sum())
+    if m < 2:
+        return None
+    w = n / n.sum()
+    return math.sqrt(m / (m - 1) * float(np.sum(w**2 * (means - np.sum(w * means)) ** 2)))
+
+
 def delta_A_over_AP(y, h_before, h_after, width: float, depth: float) -> float:
     """ΔA/A_P from surface profiles h(y) across the trough before and after plowing (trapezoid rule).
 

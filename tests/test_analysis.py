@@ -200,6 +200,27 @@ def test_standard_errors_match_the_spread_over_records(reverse):
     assert np.std(dL, ddof=1) / np.sqrt(np.mean(np.square(se_dL))) == pytest.approx(1.0, abs=0.15)
 
 
+def test_mean_force_standard_error_matches_the_spread_over_records():
+    """Records of 6 random events whose cycles also sit at random levels (offsets of s.d. 0.15 on teeth
+    of mean height 1): over 400 records the root-mean-square of each record's standard error of ⟨F⟩ equals
+    the spread of ⟨F⟩ between the records within 20 % (measured 0.96; the records' partial end cycles add
+    to the spread what no batch holds); without the offsets the cycles' means agree and the error is more
+    than ten times smaller (measured 0.008 of it)."""
+    rng = np.random.default_rng(5)
+    mean, se, se_flat = [], [], []
+    for _ in range(400):
+        x, F = random_events(rng, 6)
+        FD = F.copy()
+        ev = an.event_crossings(x, FD)
+        level = rng.normal(0.0, 0.15, ev.size + 1)[np.searchsorted(ev, x, side="right")]
+        mean.append(np.mean(F + level))
+        se.append(an.mean_force_standard_error(x, F + level, F_D=FD))
+        se_flat.append(an.mean_force_standard_error(x, F, F_D=FD))
+    ratio = np.std(mean, ddof=1) / np.sqrt(np.mean(np.square(se)))
+    assert ratio == pytest.approx(1.0, abs=0.2), ratio
+    assert np.sqrt(np.mean(np.square(se_flat))) < 0.1 * np.sqrt(np.mean(np.square(se)))
+
+
 def test_standard_errors_of_a_strict_period_and_of_too_few_events():
     """A strictly periodic sawtooth has no spread between its cycles (both errors 0 to round-off of the
     sampling grid); a record with two event crossings has no error estimate (None), nor a steady one."""

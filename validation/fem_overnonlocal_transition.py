@@ -55,12 +55,16 @@ RUNS = {"upwind": {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.05-h0.07
                            "onl-m2-local-l0.05-h0.035"]},
         "muscl": {0.1: ["onl-m2-local-l0.05-muscl-coarse"], 0.07: ["onl-m2-local-l0.05-muscl-coarse"],
                   0.05: ["onl-m2-local-l0.05-muscl-phi0", "onl-m2-local-l0.05-muscl-h0.05"],
-                  0.035: ["onl-m2-local-l0.05-muscl-phi0-h0.035", "onl-m2-local-l0.05-muscl-h0.035"]}}
+                  0.035: ["onl-m2-local-l0.05-muscl-phi0-h0.035", "onl-m2-local-l0.05-muscl-phi0-h0.035b",
+                          "onl-m2-local-l0.05-muscl-h0.035"]}}
 # at φ0 = 0.63: the plate speed (2 and 8 cm/s on the paper's 8 cm plate at its Froude number) and the time step
-CHECKS = [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
-          ("v = 18 mm/s", "onl-m2-local-l0.05-v0.018", {"plate.speed": 0.018}, DT_PER_H),
-          ("Δt = h/8", "onl-m2-local-l0.05-dt0.125", {}, 0.125),
-          ("Δt = h/8", "onl-m2-local-l0.05-dt0.125-h0.035", {}, 0.125)]
+CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
+                     ("v = 18 mm/s", "onl-m2-local-l0.05-v0.018", {"plate.speed": 0.018}, DT_PER_H),
+                     ("Δt = h/8", "onl-m2-local-l0.05-dt0.125", {}, 0.125),
+                     ("Δt = h/8", "onl-m2-local-l0.05-dt0.125-h0.035", {}, 0.125)],
+          "muscl": [("v = 4.5 mm/s", "onl-m2-local-l0.05-muscl-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
+                    ("v = 18 mm/s", "onl-m2-local-l0.05-muscl-v0.018", {"plate.speed": 0.018}, DT_PER_H),
+                    ("Δt = h/8", "onl-m2-local-l0.05-muscl-dt0.125", {}, 0.125)]}
 QUICK = {"phi0": [0.58, 0.63], "h": 0.14, "steps": 16}
 WINDOW = 0.5  # the analysis window starts at this share of the drag (fem_mesh_convergence's second half)
 
@@ -99,10 +103,10 @@ def stored_runs(transport="upwind"):
     return sorted(rows, key=lambda r: (-r["h"], r["phi0"]))
 
 
-def check_runs():
-    """The runs of ``CHECKS`` (the plate speed and the time step at φ0 = 0.63), each labelled."""
-    return [{**r, "check": label} for label, tag, changes, c in CHECKS
-            for r in _study_rows(tag, _want(c, **changes))]
+def check_runs(transport="upwind"):
+    """The runs of ``CHECKS[transport]`` (the plate speed and the time step at φ0 = 0.63), each labelled."""
+    return [{**r, "check": label} for label, tag, changes, c in CHECKS[transport]
+            for r in _study_rows(tag, _want(c, transport, **changes))]
 
 
 def quick_runs(transport="upwind"):
@@ -125,8 +129,9 @@ def measures(r):
            "complete": True}
     try:
         out["sigma_F_se"] = analysis.sigma_F_standard_error(x[w], analysis.drag_force(x[w], F[w]))
+        out["F_mean_se"] = analysis.mean_force_standard_error(x[w], F[w])
     except analysis.AnalysisError:
-        out["sigma_F_se"] = None
+        out["sigma_F_se"] = out["F_mean_se"] = None
     fm = ft.front_measures({"x_d": r["x_d"], "eta_resolved_d": r["eta_resolved_d"], "window_d": WINDOW * x[-1]})
     out.update({k: fm[k] for k in ("stationary_fraction_resolved", "renewals", "renewal_spacing_d",
                                    "front_speed_median_v", "co_moving_share")})
@@ -144,6 +149,10 @@ def _sigma_cell(r):
     return f"{r['sigma_F']:.4f} ± {_f(r['sigma_F_se'], '.4f')} ({halves})"
 
 
+def _mean_cell(r):
+    return f"{r['F_mean']:.3f}" + (f" ± {r['F_mean_se']:.3f}" if r.get("F_mean_se") is not None else "")
+
+
 def _delta_L_cell(r):
     return (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in r['spacings_d'])})" if r["delta_L_d"]
             else "steady")
@@ -157,36 +166,39 @@ def markdown(rows, meta, checks=()):
          "window); ΔL with the spacings of the crossings; η̃: the resolved front at half depth (stationary share, "
          "renewals n (spacing), median lab-frame speed u_η/v between them, share carried with the plate). Wedge: the "
          "wedge model's cycle for the same friction law (smooth plate). Forces in ρgWd², lengths in d.", "",
-         "| h/d | φ0 | φ0 − φc | ⟨F⟩ | σ_F ± SE (halves) | ΔL (spacings) | θ range (°) | η̃ stationary | renewals "
+         "| h/d | φ0 | φ0 − φc | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL (spacings) | θ range (°) | η̃ stationary | renewals "
          "| u_η/v; carried | wedge σ_F | wedge ΔL | wedge F range | CPU s |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         wg = r["wedge"]
         ren = f"{r['renewals']}" + (f" ({r['renewal_spacing_d']:.2f})" if r["renewal_spacing_d"] else "")
-        L.append(f"| {r['h']:g} | {r['phi0']:g} | {r['phi0_minus_phi_c']:+.3f} | {r['F_mean']:.3f} | "
+        L.append(f"| {r['h']:g} | {r['phi0']:g} | {r['phi0_minus_phi_c']:+.3f} | {_mean_cell(r)} | "
                  f"{_sigma_cell(r)} | {_delta_L_cell(r)} | {r['theta_range_deg'][0]:.1f}–{r['theta_range_deg'][1]:.1f} | "
                  f"{_f(r['stationary_fraction_resolved'], '.3f')} | {ren} | "
                  f"{_f(r['front_speed_median_v'], '.2f')}; {_f(r['co_moving_share'], '.2f')} | "
                  f"{wg['sigma_F']:.3f} | {_f(wg['delta_L_d'], '.2f')} | {wg['F_min']:.2f}–{wg['F_max']:.2f} | "
                  f"{r['cpu_s']:.0f} |")
     L += ["", "Between levels, at the φ0 both have (finer over coarser):", "",
-          "| φ0 | levels h/d | ⟨F⟩ change | σ_F ratio | ΔL ratio |", "|---|---|---|---|---|"]
+          "| φ0 | levels h/d | ⟨F⟩ change | in combined SE | σ_F ratio | ΔL ratio |", "|---|---|---|---|---|---|"]
     for a, b in level_pairs(rows):
         dl = _f(b["delta_L_d"] / a["delta_L_d"], ".2f") if a["delta_L_d"] and b["delta_L_d"] else "—"
-        L.append(f"| {a['phi0']:g} | {a['h']:g} → {b['h']:g} | {100 * (b['F_mean'] / a['F_mean'] - 1):+.1f} % | "
+        se = [r.get("F_mean_se") for r in (a, b)]
+        z = (_f(abs(b["F_mean"] - a["F_mean"]) / math.hypot(*se), ".1f") if all(v is not None for v in se)
+             and math.hypot(*se) > 0 else "—")
+        L.append(f"| {a['phi0']:g} | {a['h']:g} → {b['h']:g} | {100 * (b['F_mean'] / a['F_mean'] - 1):+.1f} % | {z} | "
                  f"{b['sigma_F'] / max(a['sigma_F'], 1e-12):.2f} | {dl} |")
     L += orders_markdown(rows)
     if checks:
         L += ["", "At φ0 = 0.63, the plate speed (4.5 and 18 mm/s: 2 and 8 cm/s on the paper's plate at its Froude "
               "number; the runs above: 9 mm/s) and the time step (the runs above: Δt = h/4), beside the run they vary:",
-              "", "| run | h/d | Δt/(d/v) | ⟨F⟩ | σ_F ± SE (halves) | ΔL (spacings) | η̃ stationary | renewals |",
+              "", "| run | h/d | Δt/(d/v) | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL (spacings) | η̃ stationary | renewals |",
               "|---|---|---|---|---|---|---|---|"]
         listed = []
         for c in checks:
             base = [r for r in rows if r["phi0"] == c["phi0"] and r["h"] == c["h"] and r not in listed]
             listed += base
             for r, label in [(b, "reference (9 mm/s, Δt = h/4)") for b in base] + [(c, c["check"])]:
-                L.append(f"| {label} | {r['h']:g} | {r['dt']:g} | {r['F_mean']:.3f} | {_sigma_cell(r)} | "
+                L.append(f"| {label} | {r['h']:g} | {r['dt']:g} | {_mean_cell(r)} | {_sigma_cell(r)} | "
                          f"{_delta_L_cell(r)} | {_f(r['stationary_fraction_resolved'], '.3f')} | {r['renewals']} |")
     L += ["", "Runs taken from the fem_mesh_convergence studies:", ""]
     L += sorted({f"- {r['reused_from']}" for r in list(rows) + list(checks) if r.get("reused_from")})
@@ -335,7 +347,7 @@ def main(argv=None):
             if failed:
                 raise InputError(f"run at φ0 = {failed[0]['phi0']} failed: {failed[0]['error']}")
             rows = [measures(r) for r in runs]
-            checks = [] if a.quick or a.transport != "upwind" else [measures(r) for r in check_runs()]
+            checks = [] if a.quick else [measures(r) for r in check_runs(a.transport)]
             doc = {"meta": {"mode": "quick" if a.quick else "full", "transport": a.transport,
                             "command": "python validation/fem_overnonlocal_transition.py" + (" --quick" if a.quick else "")
                             + ("" if a.transport == "upwind" else f" --transport {a.transport}"),
