@@ -119,7 +119,9 @@ def scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_ste
     ch = {"model": "fem", "material.phi0": phi0, "fem.mesh_h": h,
           "fem.filter_length": filter_length if law == "filtered" else 0.0,
           "fem.rheology": "nonlocal" if law == "nonlocal" else "local",
-          "drag.distance": distance_d * d, "fem.time_step": time_step, "fem.max_steps": max_steps}
+          "drag.distance": distance_d * d, "fem.time_step": time_step}
+    if max_steps:  # --quick's cap; otherwise a --set fem.max_steps of the user's stands
+        ch["fem.max_steps"] = max_steps
     if initial_outer is not None:
         ch["fem.initial_outer"] = initial_outer
     if top is not None:

@@ -120,7 +120,7 @@ def measures(r):
     x, F, theta = (np.asarray(r[k], dtype=float) for k in ("x_d", "F", "theta_deg"))
     w = x >= WINDOW * x[-1] - 1e-9
     out = {"phi0": r["phi0"], "h": r["h"], "phi0_minus_phi_c": r["phi0"] - sc.material.phi_c,
-           "F_mean": r["F_mean"], "sigma_F": r["sigma_F"], "sigma_F_halves": list(half_window_sigma(r)),
+           "F_mean": r["F_mean"], "F_initial": float(F[0]), "sigma_F": r["sigma_F"], "sigma_F_halves": list(half_window_sigma(r)),
            "delta_L_d": r["delta_L_d"] if oscillates(r) else None,
            "spacings_d": event_spacings(r).tolist() if oscillates(r) else [],
            "theta_range_deg": [float(theta[w].min()), float(theta[w].max())],
@@ -215,7 +215,8 @@ def orders_markdown(rows):
          "| φ0 | quantity | h/d | values | changes | orders | extrapolated |", "|---|---|---|---|---|---|---|"]
     for p in multi:
         rs = [r for r in rows if r["phi0"] == p]
-        for key, name in (("F_mean", "⟨F⟩"), ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
+        for key, name in (("F_initial", "F at x = 0 (solved before any transport)"), ("F_mean", "⟨F⟩"),
+                          ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
             c = convergence(rs, key)
             if len(c["q"]) < 2:
                 continue
