@@ -18,7 +18,7 @@ linear reconstruction at the face midpoint (MUSCL; Barth & Jespersen 1989):
 
 grad(phi)_K by inverse-distance-weighted least squares over the face neighbours (and the inflow values
 of inflow boundary faces), alpha_K in [0, 1] the largest factor that keeps every face value of K inside
-[min, max] of phi over K and its neighbours, and the step is Heun's (SSP-RK2), so the scheme stays
+[min, max] of phi over the elements sharing a vertex with K, and the step is Heun's (SSP-RK2), so the scheme stays
 conservative and, with div u = 0, bounded, while its error on smooth fields falls like h^2 instead of h.
 Why it matters here: upwinding's numerical diffusion, |u| h / 2, smears the dilated band's packing over
 a length h / 2 at the plate's speed, comparable with a band a few elements wide.
@@ -80,9 +80,24 @@ class Transport:
         inflow = np.broadcast_to(np.asarray(phi_in, dtype=float), F.shape)
         if self.order == 1:
             return np.where(F >= 0, phi[L], np.where(I, phi[np.maximum(R, 0)], inflow))
-        nb, t2f = self._nb, self._t2f
-        # the value at each data point: the neighbour's, an inflow facet's phi_in, or none (w = 0)
         inflow_face = ~I & (F < 0)
+        gx, gz = self._gradient(phi, inflow, inflow_face)
+        delta = gx[None, :] * self._rf[0] + gz[None, :] * self._rf[1]  # (3, nel): unlimited face increments
+        alpha = self._limiter(phi, delta, inflow, inflow_face)
+        at_face = phi[None, :] + alpha[None, :] * delta  # (3, nel): each element's value at its faces
+        # the value of the upwind element at facet f: element L's or R's local face holding f
+        nel, t2f = phi.size, self._t2f
+        fv = np.empty((2, F.size))
+        own = np.broadcast_to(np.arange(nel), t2f.shape)
+        for side, cells in enumerate((L, R)):
+            match = cells[t2f] == own
+            fv[side, t2f[match]] = at_face[match]
+        return np.where(F >= 0, fv[0], np.where(I, fv[1], inflow))
+
+    def _gradient(self, phi, inflow, inflow_face):
+        """grad(phi) per element by inverse-distance-weighted least squares over the face neighbours'
+        centroids and the inflow facets' midpoints; 0 where fewer than two independent points exist."""
+        nb, t2f = self._nb, self._t2f
         val = np.where(nb >= 0, phi[np.maximum(nb, 0)], inflow[t2f])
         w = np.where((nb >= 0) | inflow_face[t2f], self._w, 0.0)
         dx, dphi = self._dx_nb, val - phi[None, :]
@@ -91,13 +106,15 @@ class Transport:
         c = np.sum(w * dx[1] * dx[1], 0)
         r0, r1 = np.sum(w * dx[0] * dphi, 0), np.sum(w * dx[1] * dphi, 0)
         det = a * c - b * b
-        ok = det > 1e-8 * (a + c) ** 2  # fewer than two independent data points: no gradient
+        ok = det > 1e-8 * (a + c) ** 2
         safe = np.where(ok, det, 1.0)
-        gx = np.where(ok, (c * r0 - b * r1) / safe, 0.0)
-        gz = np.where(ok, (a * r1 - b * r0) / safe, 0.0)
-        # Barth-Jespersen: keep every face value inside the range of phi over the elements that share a
-        # vertex with K (and the inflow values on its vertices); the face neighbours alone would clip
-        # smooth fields and cost the second order
+        return np.where(ok, (c * r0 - b * r1) / safe, 0.0), np.where(ok, (a * r1 - b * r0) / safe, 0.0)
+
+    def _limiter(self, phi, delta, inflow, inflow_face):
+        """Barth-Jespersen's alpha_K: the largest factor in [0, 1] on the face increments ``delta`` that keeps
+        every face value inside the range of phi over the elements sharing a vertex with K (and the inflow
+        values on its vertices); bounds from the face neighbours alone clip smooth fields and cost the
+        second order."""
         t = self.mesh.t
         nv = self.mesh.p.shape[1]
         node_hi, node_lo = np.full(nv, -np.inf), np.full(nv, np.inf)
@@ -110,20 +127,10 @@ class Transport:
                 np.maximum.at(node_hi, fi[k], inflow[inflow_face])
                 np.minimum.at(node_lo, fi[k], inflow[inflow_face])
         hi, lo = node_hi[t].max(0), node_lo[t].min(0)
-        delta = gx[None, :] * self._rf[0] + gz[None, :] * self._rf[1]  # (3, nel)
         with np.errstate(divide="ignore", invalid="ignore"):
             lim = np.where(delta > 0, (hi - phi)[None, :] / delta,
                            np.where(delta < 0, (lo - phi)[None, :] / delta, 1.0))
-        alpha = np.clip(np.min(lim, 0), 0.0, 1.0)
-        at_face = phi[None, :] + alpha[None, :] * delta  # (3, nel): each element's value at its faces
-        # the value of the upwind element at facet f: element L's or R's local face holding f
-        nel = phi.size
-        fv = np.empty((2, F.size))
-        own = np.broadcast_to(np.arange(nel), t2f.shape)
-        for side, cells in enumerate((L, R)):
-            match = cells[t2f] == own
-            fv[side, t2f[match]] = at_face[match]
-        return np.where(F >= 0, fv[0], np.where(I, fv[1], inflow))
+        return np.clip(np.min(lim, 0), 0.0, 1.0)
 
     def _rate(self, phi, F, phi_in):
         """-div(phi u) per unit area and the solid flux through each facet."""
