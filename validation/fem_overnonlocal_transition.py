@@ -295,7 +295,7 @@ def figure(rows, path, transport="upwind"):
     dense = max(rows, key=lambda r: (r["phi0"], -r["h"]))
     trajectory(ax[1, 1], dense)
     fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, over-nonlocal strength (ℓ = {ELL:g} d, m = {M:g}, "
-                 f"local dilatancy, {transport} φ transport): the transition on {len(levels)} levels")
+                 f"local dilatancy, {transport} φ transport):\nthe transition on {len(levels)} levels")
     fig.tight_layout()
     fig.savefig(path, dpi=150, format="png")
     plt.close(fig)
