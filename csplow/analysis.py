@@ -329,23 +329,31 @@ def sigma_F_standard_error(x, F_D, hysteresis: float = 0.0) -> float | None:
     """
     x = _displacement(x)
     F_D = _as_record("F_D", F_D, x.size)
+    batches = _cycle_means(x, F_D, (F_D - F_D.mean()) ** 2, hysteresis)
+    if batches is None:
+        return None
+    return _batch_means_error(*batches) / (2.0 * sigma_F(F_D))
+
+
+def _cycle_means(x, F_D, values, hysteresis):
+    """(n_i, the mean of ``values`` over the n_i samples of cycle i) for the load–release cycles between
+    consecutive :func:`event_crossings` of F_D; ``None`` below two cycles."""
     c = event_crossings(x, F_D, hysteresis)
     if c.size < 3:
         return None
-    sigma = sigma_F(F_D)
-    sq = (F_D - F_D.mean()) ** 2
     cycle = np.searchsorted(c, x, side="right")  # 1 … m inside the cycles
     inside = (cycle >= 1) & (cycle < c.size)
     n = np.bincount(cycle[inside], minlength=c.size)[1:]
     keep = n > 0
-    v = np.bincount(cycle[inside], weights=sq[inside], minlength=c.size)[1:][keep] / n[keep]
-    n, m = n[keep], int(keep.sum())
-    if m < 2:
-        return None
-    w = n / n.sum()
-    v_bar = float(np.sum(w * v))
-    se_var = math.sqrt(m / (m - 1) * float(np.sum(w**2 * (v - v_bar) ** 2)))
-    return se_var / (2.0 * sigma)
+    means = np.bincount(cycle[inside], weights=values[inside], minlength=c.size)[1:][keep] / n[keep]
+    return (n[keep], means) if keep.sum() >= 2 else None
+
+
+def _batch_means_error(n, means):
+    """Standard error of the sample-weighted mean of batch ``means`` (batch sizes ``n``), the ratio
+    estimator's: √(m/(m − 1) Σ (n_i/N)² (mean_i − mean)²)."""
+    m, w = n.size, n / n.sum()
+    return math.sqrt(m / (m - 1) * float(np.sum(w**2 * (means - np.sum(w * means)) ** 2)))
 
 
 def mean_force_standard_error(x, F, F_D=None, hysteresis: float = 0.0) -> float | None:
@@ -370,19 +378,8 @@ def mean_force_standard_error(x, F, F_D=None, hysteresis: float = 0.0) -> float 
     x = _displacement(x)
     F = _as_record("force", F, x.size)
     F_D = remove_drift(x, F) if F_D is None else _as_record("F_D", F_D, x.size)
-    c = event_crossings(x, F_D, hysteresis)
-    if c.size < 3:
-        return None
-    cycle = np.searchsorted(c, x, side="right")  # 1 … m inside the cycles
-    inside = (cycle >= 1) & (cycle < c.size)
-    n = np.bincount(cycle[inside], minlength=c.size)[1:]
-    keep = n > 0
-    means = np.bincount(cycle[inside], weights=F[inside], minlength=c.size)[1:][keep] / n[keep]
-    n, m = n[keep], int(keep.sum())
-    if m < 2:
-        return None
-    w = n / n.sum()
-    return math.sqrt(m / (m - 1) * float(np.sum(w**2 * (means - np.sum(w * means)) ** 2)))
+    batches = _cycle_means(x, F_D, F, hysteresis)
+    return None if batches is None else _batch_means_error(*batches)
 
 
 def delta_A_over_AP(y, h_before, h_after, width: float, depth: float) -> float:
