@@ -13,7 +13,7 @@ half), ΔL and its spacings, the θ range; from the resolved front η̃ (the rec
 fem_transition.py measures: its stationary fraction, the renewals (forward jumps ≥ 0.2 d), the median lab-frame
 speed of the front between them and the share of steps it is carried with the plate. Beside each run, the wedge
 model's cycle for the same friction law (fem_transition.wedge_reference). Forces in ρgWd² (ρ = φ0 ρ_s), lengths
-in d. See docs/localisation.md "The over-nonlocal transition on two levels".
+in d. See docs/localisation.md "The over-nonlocal transition on two levels" and "The φ transport's own diffusion".
 
     nice python validation/fem_overnonlocal_transition.py [--quick] [--replot] [--transport muscl]
 
@@ -120,7 +120,8 @@ def measures(r):
     x, F, theta = (np.asarray(r[k], dtype=float) for k in ("x_d", "F", "theta_deg"))
     w = x >= WINDOW * x[-1] - 1e-9
     out = {"phi0": r["phi0"], "h": r["h"], "phi0_minus_phi_c": r["phi0"] - sc.material.phi_c,
-           "F_mean": r["F_mean"], "F_initial": float(F[0]), "sigma_F": r["sigma_F"], "sigma_F_halves": list(half_window_sigma(r)),
+           "F_mean": r["F_mean"], "F_initial": float(F[0]), "sigma_F": r["sigma_F"],
+           "sigma_F_halves": list(half_window_sigma(r)),
            "delta_L_d": r["delta_L_d"] if oscillates(r) else None,
            "spacings_d": event_spacings(r).tolist() if oscillates(r) else [],
            "theta_range_deg": [float(theta[w].min()), float(theta[w].max())],
