@@ -59,6 +59,11 @@ class Transport:
             # data points of the least squares: neighbour centroids, or the face midpoint (inflow value)
             self._dx_nb = np.where(self._nb >= 0, xc[:, nbc] - xc[:, None, :], self._rf)
             self._w = 1.0 / np.sum(self._dx_nb**2, axis=0)
+            # where each facet's value sits in an element's (3, nel) face values, seen from f2t[0] and f2t[1]
+            self._face_of = []
+            for cells in (self.left, self.right):
+                match = cells[self._t2f] == own
+                self._face_of.append((self._t2f[match], np.flatnonzero(match)))
 
     def outflow_rate(self, F: np.ndarray) -> np.ndarray:
         """sum of outgoing fluxes per element (for the CFL number)."""
@@ -86,12 +91,9 @@ class Transport:
         alpha = self._limiter(phi, delta, inflow, inflow_face)
         at_face = phi[None, :] + alpha[None, :] * delta  # (3, nel): each element's value at its faces
         # the value of the upwind element at facet f: element L's or R's local face holding f
-        nel, t2f = phi.size, self._t2f
         fv = np.empty((2, F.size))
-        own = np.broadcast_to(np.arange(nel), t2f.shape)
-        for side, cells in enumerate((L, R)):
-            match = cells[t2f] == own
-            fv[side, t2f[match]] = at_face[match]
+        for side, (facets, slots) in enumerate(self._face_of):
+            fv[side, facets] = at_face.ravel()[slots]
         return np.where(F >= 0, fv[0], np.where(I, fv[1], inflow))
 
     def _gradient(self, phi, inflow, inflow_face):
