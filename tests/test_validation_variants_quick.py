@@ -4,11 +4,14 @@ other scripts' quick runs are in test_validation_quick.py.
 """
 
 import math
+import os
+import subprocess
+import sys
 import time
 
 import pytest
 
-from validation_scripts import FIG, fresh_json, quick_variants, run_script
+from validation_scripts import FIG, ROOT, fresh_json, quick_variants, run_script
 
 
 def test_fem_time_step_quick_measures_the_implicit_dilatancy_factor():
@@ -109,6 +112,18 @@ def test_fem_overnonlocal_transition_quick_measures_both_sides_of_phi_c():
     for r in rows.values():
         assert math.isfinite(r["F_mean"]) and r["sigma_F"] >= 0
         assert 0.0 <= r["co_moving_share"] <= 1.0 and 0.0 <= r["stationary_fraction_resolved"] <= 1.0
+
+
+def test_fem_overnonlocal_transition_refuses_a_time_step_without_runs():
+    """--dt-per-h picks the stored runs made with Δt = C h; the upwind transport has none at h/8: exit 2 before
+    anything is read or written, one error line naming the value and the allowed ones."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, "validation/fem_overnonlocal_transition.py", "--dt-per-h", "0.125"],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
+    assert len(errors) == 1 and "--dt-per-h 0.125" in errors[0] and "allowed: 0.25" in errors[0], proc.stderr
+    assert not list(FIG.glob("fem_overnonlocal_transition_dt0.125*"))
 
 
 def test_fem_heap_quick_loads_the_wedge_with_its_heap():

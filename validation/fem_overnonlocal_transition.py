@@ -15,12 +15,15 @@ speed of the front between them and the share of steps it is carried with the pl
 model's cycle for the same friction law (fem_transition.wedge_reference). Forces in ρgWd² (ρ = φ0 ρ_s), lengths
 in d. See docs/localisation.md "The over-nonlocal transition on two levels" and "The φ transport's own diffusion".
 
-    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot] [--transport muscl]
+    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot] [--transport muscl] [--dt-per-h 0.125]
 
 Writes docs/figures/fem_overnonlocal_transition.{json,md,png} (--quick: ..._quick.*, two φ0 on h = 0.14 d,
 16 steps, run here rather than taken from the studies; --transport muscl: ..._muscl.*, the runs made with the
 second-order φ transport, fem.transport = "muscl", on up to four levels, with the observed orders at the φ0 run
-on three or more).
+on three or more; --dt-per-h 0.125: ..._dt0.125.*, the runs made with Δt = h/8 instead of h/4). Changes between
+levels are weighed by Welch's t on the runs' load–release cycles, and ΔL carries the error of the mean spacing
+between events, because a 3 d window holds only two to six events. At Δt = h/4 the table also gives the time-step
+convergence at φ0 = 0.63 on each level run at more than one Δt (the ``CHECKS``).
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ from csplow.errors import InputError
 
 import fem_transition as ft
 import variant_runs  # validation/variant_runs.py, beside this script
-from fem_mesh_convergence import convergence, event_spacings, half_window_sigma, one, oscillates
+from fem_mesh_convergence import convergence, event_spacings, half_window_sigma, one, oscillates, welch, window_errors
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -48,23 +51,34 @@ DISTANCE, DT_PER_H = 6.0, 0.25
 PLATE = {"plate.depth": 0.004096, "plate.speed": 0.009}  # 16 grains deep, the paper's Froude number
 LAW = {"fem.tolerance": 5e-4, "fem.anderson": 5, "fem.max_iterations": 20000, "fem.filter_weight": M,
        "fem.filter_dilatancy": "local"}
-# the studies that hold the runs, per φ transport (fem.transport) and mesh level h/d (each run: its φ0 in the study)
-RUNS = {"upwind": {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.05-h0.07"],
-                   0.05: ["onl-m2-local-l0.05-phi0", "onl-m2-local-l0.05-levels"],
-                   0.035: ["onl-m2-local-l0.05-phi0-h0.035b", "onl-m2-local-l0.05-phi0-h0.035",
-                           "onl-m2-local-l0.05-h0.035"]},
-        "muscl": {0.1: ["onl-m2-local-l0.05-muscl-coarse"], 0.07: ["onl-m2-local-l0.05-muscl-coarse"],
-                  0.05: ["onl-m2-local-l0.05-muscl-phi0", "onl-m2-local-l0.05-muscl-h0.05"],
-                  0.035: ["onl-m2-local-l0.05-muscl-phi0-h0.035", "onl-m2-local-l0.05-muscl-phi0-h0.035b",
-                          "onl-m2-local-l0.05-muscl-h0.035"]}}
+# the studies that hold the runs, per φ transport (fem.transport), time step (Δt/h) and mesh level h/d (each run:
+# its φ0 in the study)
+RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.05-h0.07"],
+                          0.05: ["onl-m2-local-l0.05-phi0", "onl-m2-local-l0.05-levels"],
+                          0.035: ["onl-m2-local-l0.05-phi0-h0.035b", "onl-m2-local-l0.05-phi0-h0.035",
+                                  "onl-m2-local-l0.05-h0.035"]}},
+        "muscl": {0.25: {0.1: ["onl-m2-local-l0.05-muscl-coarse"], 0.07: ["onl-m2-local-l0.05-muscl-coarse"],
+                         0.05: ["onl-m2-local-l0.05-muscl-phi0", "onl-m2-local-l0.05-muscl-h0.05"],
+                         0.035: ["onl-m2-local-l0.05-muscl-phi0-h0.035", "onl-m2-local-l0.05-muscl-phi0-h0.035b",
+                                 "onl-m2-local-l0.05-muscl-h0.035"]},
+                  0.125: {0.1: ["onl-m2-local-l0.05-muscl-dt0.125-coarse"],
+                          0.07: ["onl-m2-local-l0.05-muscl-dt0.125-coarse"],
+                          0.05: ["onl-m2-local-l0.05-muscl-dt0.125"],
+                          0.035: ["onl-m2-local-l0.05-muscl-dt0.125-h0.035"]}}}
 # at φ0 = 0.63: the plate speed (2 and 8 cm/s on the paper's 8 cm plate at its Froude number) and the time step
+# (Δt/h, or {"dt_d": Δt in d/v} for one Δt on every level)
 CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
                      ("v = 18 mm/s", "onl-m2-local-l0.05-v0.018", {"plate.speed": 0.018}, DT_PER_H),
                      ("Δt = h/8", "onl-m2-local-l0.05-dt0.125", {}, 0.125),
                      ("Δt = h/8", "onl-m2-local-l0.05-dt0.125-h0.035", {}, 0.125)],
           "muscl": [("v = 4.5 mm/s", "onl-m2-local-l0.05-muscl-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
                     ("v = 18 mm/s", "onl-m2-local-l0.05-muscl-v0.018", {"plate.speed": 0.018}, DT_PER_H),
-                    ("Δt = h/8", "onl-m2-local-l0.05-muscl-dt0.125", {}, 0.125)]}
+                    ("Δt = h/8", "onl-m2-local-l0.05-muscl-dt0.125", {}, 0.125),
+                    ("Δt = h/16", "onl-m2-local-l0.05-muscl-dt0.0625", {}, 0.0625),
+                    ("Δt = h/8", "onl-m2-local-l0.05-muscl-dt0.125-h0.035", {}, 0.125),
+                    # h = 0.035 d's Δt = h/8 on the coarser levels: the mesh's error at one Δt
+                    ("Δt = 0.004375 d/v", "onl-m2-local-l0.05-muscl-dtfix0.004375-h0.07", {}, {"dt_d": 0.004375}),
+                    ("Δt = 0.004375 d/v", "onl-m2-local-l0.05-muscl-dtfix0.004375-h0.05", {}, {"dt_d": 0.004375})]}
 QUICK = {"phi0": [0.58, 0.63], "h": 0.14, "steps": 16}
 WINDOW = 0.5  # the analysis window starts at this share of the drag (fem_mesh_convergence's second half)
 
@@ -78,8 +92,11 @@ def _law(transport):
     return LAW if transport == "upwind" else {**LAW, "fem.transport": transport}
 
 
-def _want(dt_per_h=DT_PER_H, transport="upwind", **changes):
-    return {"scene": "paper-bulk", "top": "fixed", "distance_d": DISTANCE, "dt_per_h": dt_per_h,
+def _want(time=DT_PER_H, transport="upwind", **changes):
+    """The study settings a run must have been made with; ``time``: Δt/h, or {"dt_d": Δt} for one Δt on every
+    level."""
+    steps = {"dt_per_h": None, **time} if isinstance(time, dict) else {"dt_per_h": time}
+    return {"scene": "paper-bulk", "top": "fixed", "distance_d": DISTANCE, **steps,
             "filter_length": ELL, "overrides": variant_runs.as_floats({**PLATE, **_law(transport), **changes})}
 
 
@@ -96,10 +113,11 @@ def _study_rows(tag, want, h=None):
             if r.get("complete") and r["law"] == "filtered" and (h is None or r["h"] == h)]
 
 
-def stored_runs(transport="upwind"):
-    """Every complete run of ``RUNS[transport]``, checked against this study's law, plate, drag and time step."""
-    rows = [r for h, tags in RUNS[transport].items() for tag in tags
-            for r in _study_rows(tag, _want(transport=transport), h)]
+def stored_runs(transport="upwind", dt_per_h=DT_PER_H):
+    """Every complete run of ``RUNS[transport][dt_per_h]``, checked against this study's law, plate, drag and
+    time step."""
+    rows = [r for h, tags in RUNS[transport][dt_per_h].items() for tag in tags
+            for r in _study_rows(tag, _want(dt_per_h, transport), h)]
     return sorted(rows, key=lambda r: (-r["h"], r["phi0"]))
 
 
@@ -109,8 +127,8 @@ def check_runs(transport="upwind"):
             for r in _study_rows(tag, _want(c, transport, **changes))]
 
 
-def quick_runs(transport="upwind"):
-    return [one("paper-bulk", p, QUICK["h"], "filtered", ELL, DISTANCE, DT_PER_H * QUICK["h"], QUICK["steps"], 4,
+def quick_runs(transport="upwind", dt_per_h=DT_PER_H):
+    return [one("paper-bulk", p, QUICK["h"], "filtered", ELL, DISTANCE, dt_per_h * QUICK["h"], QUICK["steps"], 4,
                 "fixed", {**PLATE, **_law(transport)}) for p in QUICK["phi0"]]
 
 
@@ -129,10 +147,17 @@ def measures(r):
            "reused_from": r.get("reused_from"), "travel_d": float(x[-1]), "dt": r["dt"], "check": r.get("check"),
            "complete": True}
     try:
-        out["sigma_F_se"] = analysis.sigma_F_standard_error(x[w], analysis.drag_force(x[w], F[w]))
+        FD = analysis.drag_force(x[w], F[w])
+        out["sigma_F_se"] = analysis.sigma_F_standard_error(x[w], FD)
         out["F_mean_se"] = analysis.mean_force_standard_error(x[w], F[w])
+        out["cycles"] = analysis.event_crossings(x[w], FD).size - 1  # the batches of the errors
+        # the band width's error by the same batch means over the cycles as ⟨F⟩'s (steps where it was measured)
+        wb = np.asarray(r["w_steps"], dtype=float)[w]
+        ok = np.isfinite(wb)
+        out["band_width_se"] = analysis.mean_force_standard_error(x[w][ok], wb[ok], F_D=FD[ok])
     except analysis.AnalysisError:
-        out["sigma_F_se"] = out["F_mean_se"] = None
+        out["sigma_F_se"] = out["F_mean_se"] = out["cycles"] = out["band_width_se"] = None
+    out["delta_L_d_se"] = window_errors(r)[1]
     fm = ft.front_measures({"x_d": r["x_d"], "eta_resolved_d": r["eta_resolved_d"], "window_d": WINDOW * x[-1]})
     out.update({k: fm[k] for k in ("stationary_fraction_resolved", "renewals", "renewal_spacing_d",
                                    "front_speed_median_v", "co_moving_share")})
@@ -155,44 +180,65 @@ def _mean_cell(r):
 
 
 def _delta_L_cell(r):
-    return (f"{r['delta_L_d']:.2f} ({', '.join(f'{g:.2f}' for g in r['spacings_d'])})" if r["delta_L_d"]
-            else "steady")
+    if not r["delta_L_d"]:
+        return "steady"
+    se = f" ± {r['delta_L_d_se']:.2f}" if r.get("delta_L_d_se") is not None else ""
+    return f"{r['delta_L_d']:.2f}{se} ({', '.join(f'{g:.2f}' for g in r['spacings_d'])})"
+
+
+def _width_cell(r):
+    return f"{r['band_width']:.3f}" + (f" ± {r['band_width_se']:.3f}" if r.get("band_width_se") is not None else "")
+
+
+def _z(a, b, key):
+    """|change| of ``key`` between runs a and b in their combined standard errors (``key``_se), with Welch's
+    two-sided p-value on the runs' cycles (fem_mesh_convergence.welch); "—" without errors."""
+    t, pv = (None, None) if a.get(key) is None or b.get(key) is None else welch(
+        b[key] - a[key], (a.get(f"{key}_se"), a.get("cycles")), (b.get(f"{key}_se"), b.get("cycles")))
+    return "—" if t is None else f"{abs(t):.1f} ({pv:.2f})"
 
 
 def markdown(rows, meta, checks=()):
     L = [f"The over-nonlocal transition ({meta['mode']} mode, `{meta['command']}`): the paper's law on the 16-grain "
          f"plate, μ_eff of {M:g} φ̄ − {M - 1:g} φ with ℓ = {ELL:g} d, tan ψ on φ, φ transport "
-         f"{meta.get('transport', 'upwind')}, fixed top, Δt = {DT_PER_H:g} h, "
+         f"{meta.get('transport', 'upwind')}, fixed top, Δt = {meta.get('dt_per_h', DT_PER_H):g} h, "
          f"{DISTANCE:g} d; measured over x ≥ {WINDOW:g} of the drag. σ_F ± its batch-means error (each half of the "
-         "window); ΔL with the spacings of the crossings; η̃: the resolved front at half depth (stationary share, "
+         "window); ΔL ± its error (the spacings' s/√m, csplow.analysis) with the spacings of the crossings; the band "
+         "width w ± its batch-means error; η̃: the resolved front at half depth (stationary share, "
          "renewals n (spacing), median lab-frame speed u_η/v between them, share carried with the plate). Wedge: the "
          "wedge model's cycle for the same friction law (smooth plate). Forces in ρgWd², lengths in d.", "",
-         "| h/d | φ0 | φ0 − φc | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL (spacings) | θ range (°) | η̃ stationary | renewals "
-         "| u_η/v; carried | wedge σ_F | wedge ΔL | wedge F range | CPU s |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "| h/d | φ0 | φ0 − φc | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL ± SE (spacings) | w ± SE | "
+         "θ range (°) | "
+         "η̃ stationary | renewals | u_η/v; carried | wedge σ_F | wedge ΔL | wedge F range | CPU s |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         wg = r["wedge"]
         ren = f"{r['renewals']}" + (f" ({r['renewal_spacing_d']:.2f})" if r["renewal_spacing_d"] else "")
         L.append(f"| {r['h']:g} | {r['phi0']:g} | {r['phi0_minus_phi_c']:+.3f} | {_mean_cell(r)} | "
-                 f"{_sigma_cell(r)} | {_delta_L_cell(r)} | {r['theta_range_deg'][0]:.1f}–{r['theta_range_deg'][1]:.1f} | "
+                 f"{_sigma_cell(r)} | {_delta_L_cell(r)} | {_width_cell(r)} | "
+                 f"{r['theta_range_deg'][0]:.1f}–{r['theta_range_deg'][1]:.1f} | "
                  f"{_f(r['stationary_fraction_resolved'], '.3f')} | {ren} | "
                  f"{_f(r['front_speed_median_v'], '.2f')}; {_f(r['co_moving_share'], '.2f')} | "
                  f"{wg['sigma_F']:.3f} | {_f(wg['delta_L_d'], '.2f')} | {wg['F_min']:.2f}–{wg['F_max']:.2f} | "
                  f"{r['cpu_s']:.0f} |")
-    L += ["", "Between levels, at the φ0 both have (finer over coarser):", "",
-          "| φ0 | levels h/d | ⟨F⟩ change | in combined SE | σ_F ratio | ΔL ratio |", "|---|---|---|---|---|---|"]
+    L += ["", "Between levels, at the φ0 both have (finer over coarser; t: the change in combined standard errors, p: "
+          "Welch's two-sided p-value with each run's cycles less one as its degrees of freedom):", "",
+          "| φ0 | levels h/d | ⟨F⟩ change | t (p) | σ_F ratio | t (p) | ΔL ratio | t (p) | w ratio | t (p) |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for a, b in level_pairs(rows):
         dl = _f(b["delta_L_d"] / a["delta_L_d"], ".2f") if a["delta_L_d"] and b["delta_L_d"] else "—"
-        se = [r.get("F_mean_se") for r in (a, b)]
-        z = (_f(abs(b["F_mean"] - a["F_mean"]) / math.hypot(*se), ".1f") if all(v is not None for v in se)
-             and math.hypot(*se) > 0 else "—")
-        L.append(f"| {a['phi0']:g} | {a['h']:g} → {b['h']:g} | {100 * (b['F_mean'] / a['F_mean'] - 1):+.1f} % | {z} | "
-                 f"{b['sigma_F'] / max(a['sigma_F'], 1e-12):.2f} | {dl} |")
+        L.append(f"| {a['phi0']:g} | {a['h']:g} → {b['h']:g} | {100 * (b['F_mean'] / a['F_mean'] - 1):+.1f} % | "
+                 f"{_z(a, b, 'F_mean')} | {b['sigma_F'] / max(a['sigma_F'], 1e-12):.2f} | {_z(a, b, 'sigma_F')} | "
+                 f"{dl} | {_z(a, b, 'delta_L_d')} | {b['band_width'] / a['band_width']:.2f} | "
+                 f"{_z(a, b, 'band_width')} |")
     L += orders_markdown(rows)
+    L += timestep_markdown(rows, checks)
+    L += fixed_step_markdown(rows, checks)
     if checks:
         L += ["", "At φ0 = 0.63, the plate speed (4.5 and 18 mm/s: 2 and 8 cm/s on the paper's plate at its Froude "
               "number; the runs above: 9 mm/s) and the time step (the runs above: Δt = h/4), beside the run they vary:",
-              "", "| run | h/d | Δt/(d/v) | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL (spacings) | η̃ stationary | renewals |",
+              "", "| run | h/d | Δt/(d/v) | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL ± SE (spacings) | η̃ stationary "
+              "| renewals |",
               "|---|---|---|---|---|---|---|---|"]
         listed = []
         for c in checks:
@@ -227,6 +273,57 @@ def orders_markdown(rows):
     return L
 
 
+def timestep_markdown(rows, checks):
+    """Time-step convergence at φ0 = 0.63 and the plate's own speed, on each level run at more than one Δt:
+    the values at each Δt and, from three, the observed order in Δt (Richardson, as for h)."""
+    runs = [r for r in list(rows) + list(checks) if r["phi0"] == 0.63 and not (r.get("check") or "").startswith("v")]
+    levels = sorted({r["h"] for r in runs if sum(q["h"] == r["h"] for q in runs) >= 2}, reverse=True)
+    if not levels:
+        return []
+    L = ["", "Time-step convergence at φ0 = 0.63 (9 mm/s), on each level run at more than one Δt (orders in Δt as "
+         "for h; — for fewer than three steps or changes that alternate in sign):", "",
+         "| h/d | quantity | Δt/(d/v) | values | changes | order |", "|---|---|---|---|---|---|"]
+    for h in levels:
+        rs = [{**r, "complete": True} for r in runs if r["h"] == h]
+        for key, name in (("F_mean", "⟨F⟩"), ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
+            c = convergence(rs, key, size="dt")
+            if len(c["q"]) < 2:
+                continue
+            by_dt = {r["dt"]: r for r in rs}
+            vals = ", ".join(f"{q:.3f}" + (f" ± {by_dt[t][key + '_se']:.3f}" if by_dt[t].get(key + "_se") is not None
+                                           else "") for t, q in zip(c["h"], c["q"]))
+            L.append(f"| {h:g} | {name} | {', '.join(f'{t:g}' for t in c['h'])} | {vals} | "
+                     f"{', '.join(f'{d:+.3f}' for d in c['changes'])} | "
+                     f"{', '.join(_f(o, '.2f') for o in c['orders']) or '—'} |")
+    return L
+
+
+def fixed_step_markdown(rows, checks):
+    """The mesh's own convergence at φ0 = 0.63 (9 mm/s): the levels run at one and the same Δt, with the orders."""
+    runs = [{**r, "complete": True} for r in list(rows) + list(checks)
+            if r["phi0"] == 0.63 and not (r.get("check") or "").startswith("v")]
+    steps = sorted({round(r["dt"], 9) for r in runs}, reverse=True)
+    groups = [(dt, [r for r in runs if round(r["dt"], 9) == dt]) for dt in steps]
+    groups = [(dt, rs) for dt, rs in groups if len({r["h"] for r in rs}) >= 2]
+    if not groups:
+        return []
+    L = ["", "The mesh at one Δt, φ0 = 0.63 (9 mm/s): the levels run at the same time step, with the observed orders "
+         "in h (— where the changes alternate in sign or for two levels):", "",
+         "| Δt/(d/v) | quantity | h/d | values | changes | order |", "|---|---|---|---|---|---|"]
+    for dt, rs in groups:
+        for key, name in (("F_mean", "⟨F⟩"), ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
+            c = convergence(rs, key)
+            if len(c["q"]) < 2:
+                continue
+            by_h = {r["h"]: r for r in rs}
+            vals = ", ".join(f"{q:.3f}" + (f" ± {by_h[h][key + '_se']:.3f}" if by_h[h].get(key + "_se") is not None
+                                           else "") for h, q in zip(c["h"], c["q"]))
+            L.append(f"| {dt:g} | {name} | {', '.join(f'{h:g}' for h in c['h'])} | {vals} | "
+                     f"{', '.join(f'{d:+.3f}' for d in c['changes'])} | "
+                     f"{', '.join(_f(o, '.2f') for o in c['orders']) or '—'} |")
+    return L
+
+
 def level_pairs(rows):
     """(coarser, finer) pairs of successive levels at each φ0 run on more than one."""
     by = {}
@@ -239,7 +336,7 @@ def level_pairs(rows):
     return pairs
 
 
-def figure(rows, path, transport="upwind"):
+def figure(rows, path, transport="upwind", dt_per_h=DT_PER_H):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -296,7 +393,8 @@ def figure(rows, path, transport="upwind"):
     dense = max(rows, key=lambda r: (r["phi0"], -r["h"]))
     trajectory(ax[1, 1], dense)
     fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, over-nonlocal strength (ℓ = {ELL:g} d, m = {M:g}, "
-                 f"local dilatancy, {transport} φ transport):\nthe transition on {len(levels)} levels")
+                 f"local dilatancy, {transport} φ transport, Δt = {dt_per_h:g} h):\nthe transition on {len(levels)} "
+                 "levels")
     fig.tight_layout()
     fig.savefig(path, dpi=150, format="png")
     plt.close(fig)
@@ -334,9 +432,17 @@ def main(argv=None):
     p.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
     p.add_argument("--transport", choices=sorted(RUNS), default="upwind",
                    help="the φ transport of the runs (fem.transport; default upwind)")
+    p.add_argument("--dt-per-h", type=float, default=DT_PER_H, metavar="C",
+                   help=f"the runs made with Δt = C h (default {DT_PER_H:g}; per transport: "
+                   + "; ".join(f"{t}: {', '.join(f'{c:g}' for c in RUNS[t])}" for t in sorted(RUNS)) + ")")
     a = p.parse_args(argv)
+    if a.dt_per_h not in RUNS[a.transport]:
+        print(f"error: --dt-per-h {a.dt_per_h:g}: no runs of the {a.transport} transport at Δt = {a.dt_per_h:g} h; "
+              f"allowed: {', '.join(f'{c:g}' for c in RUNS[a.transport])}", file=sys.stderr)
+        return 2
+    dt_tag = "" if a.dt_per_h == DT_PER_H else f" --dt-per-h {a.dt_per_h:g}"
     stem = FIG / ("fem_overnonlocal_transition" + ("" if a.transport == "upwind" else f"_{a.transport}")
-                  + ("_quick" if a.quick else ""))
+                  + ("" if a.dt_per_h == DT_PER_H else f"_dt{a.dt_per_h:g}") + ("_quick" if a.quick else ""))
     t0, started = time.perf_counter(), time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
     try:
         if a.replot:
@@ -344,16 +450,16 @@ def main(argv=None):
                 raise variant_runs.Refused(f"--replot: {stem.name}.json is missing; run the study first")
             doc = json.loads(stem.with_suffix(".json").read_text())
         else:
-            runs = quick_runs(a.transport) if a.quick else stored_runs(a.transport)
+            runs = quick_runs(a.transport, a.dt_per_h) if a.quick else stored_runs(a.transport, a.dt_per_h)
             failed = [r for r in runs if r.get("error")]
             if failed:
                 raise InputError(f"run at φ0 = {failed[0]['phi0']} failed: {failed[0]['error']}")
             rows = [measures(r) for r in runs]
-            checks = [] if a.quick else [measures(r) for r in check_runs(a.transport)]
+            checks = [] if a.quick or a.dt_per_h != DT_PER_H else [measures(r) for r in check_runs(a.transport)]
             doc = {"meta": {"mode": "quick" if a.quick else "full", "transport": a.transport,
                             "command": "python validation/fem_overnonlocal_transition.py" + (" --quick" if a.quick else "")
-                            + ("" if a.transport == "upwind" else f" --transport {a.transport}"),
-                            "filter_length": ELL, "filter_weight": M, "distance_d": DISTANCE, "dt_per_h": DT_PER_H,
+                            + ("" if a.transport == "upwind" else f" --transport {a.transport}") + dt_tag,
+                            "filter_length": ELL, "filter_weight": M, "distance_d": DISTANCE, "dt_per_h": a.dt_per_h,
                             "wall_s": time.perf_counter() - t0, "started_utc": started},
                    "rows": rows, "checks": checks}
     except (variant_runs.Refused, InputError) as exc:
@@ -362,7 +468,7 @@ def main(argv=None):
     rows = doc["rows"]
     md = markdown(rows, doc["meta"], doc.get("checks", []))
     FIG.mkdir(parents=True, exist_ok=True)
-    figure(rows, stem.with_suffix(".png.tmp"), doc["meta"].get("transport", "upwind"))
+    figure(rows, stem.with_suffix(".png.tmp"), doc["meta"].get("transport", "upwind"), doc["meta"]["dt_per_h"])
     stem.with_suffix(".png.tmp").replace(stem.with_suffix(".png"))
     if not a.replot:
         stem.with_suffix(".json.tmp").write_text(json.dumps(doc, indent=1))
