@@ -123,7 +123,7 @@ def test_fem_overnonlocal_transition_refuses_a_time_step_without_runs():
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
     assert len(errors) == 1 and "--dt-per-h 0.125" in errors[0] and "allowed: 0.25" in errors[0], proc.stderr
-    assert not list(FIG.glob("fem_overnonlocal_transition_dt0.125*"))
+    assert not list(FIG.glob("fem_overnonlocal_transition_dt0*"))
 
 
 def test_fem_heap_quick_loads_the_wedge_with_its_heap():

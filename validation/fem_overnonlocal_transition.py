@@ -75,6 +75,7 @@ CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.spee
                     ("v = 18 mm/s", "onl-m2-local-l0.05-muscl-v0.018", {"plate.speed": 0.018}, DT_PER_H),
                     ("Δt = h/8", "onl-m2-local-l0.05-muscl-dt0.125", {}, 0.125),
                     ("Δt = h/16", "onl-m2-local-l0.05-muscl-dt0.0625", {}, 0.0625),
+                    ("Δt = h/8", "onl-m2-local-l0.05-muscl-dt0.125-coarse", {}, 0.125),
                     ("Δt = h/8", "onl-m2-local-l0.05-muscl-dt0.125-h0.035", {}, 0.125),
                     # h = 0.035 d's Δt = h/8 on the coarser levels: the mesh's error at one Δt
                     ("Δt = 0.004375 d/v", "onl-m2-local-l0.05-muscl-dtfix0.004375-h0.07", {}, {"dt_d": 0.004375}),
@@ -138,7 +139,8 @@ def measures(r):
     x, F, theta = (np.asarray(r[k], dtype=float) for k in ("x_d", "F", "theta_deg"))
     w = x >= WINDOW * x[-1] - 1e-9
     out = {"phi0": r["phi0"], "h": r["h"], "phi0_minus_phi_c": r["phi0"] - sc.material.phi_c,
-           "F_mean": r["F_mean"], "F_initial": float(F[0]), "sigma_F": r["sigma_F"],
+           "F_mean": r["F_mean"], "F_initial": float(F[0]), "F_max": float(F[w].max()), "F_min": float(F[w].min()),
+           "sigma_F": r["sigma_F"],
            "sigma_F_halves": list(half_window_sigma(r)),
            "delta_L_d": r["delta_L_d"] if oscillates(r) else None,
            "spacings_d": event_spacings(r).tolist() if oscillates(r) else [],
@@ -263,6 +265,7 @@ def orders_markdown(rows):
     for p in multi:
         rs = [r for r in rows if r["phi0"] == p]
         for key, name in (("F_initial", "F at x = 0 (solved before any transport)"), ("F_mean", "⟨F⟩"),
+                          ("F_max", "F max (the loaded band)"), ("F_min", "F min (after a renewal)"),
                           ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
             c = convergence(rs, key)
             if len(c["q"]) < 2:
@@ -282,7 +285,8 @@ def timestep_markdown(rows, checks):
         return []
     L = ["", "Time-step convergence at φ0 = 0.63 (9 mm/s), on each level run at more than one Δt (orders in Δt as "
          "for h; — for fewer than three steps or changes that alternate in sign):", "",
-         "| h/d | quantity | Δt/(d/v) | values | changes | order |", "|---|---|---|---|---|---|"]
+         "| h/d | quantity | Δt/(d/v) | values | changes | order | extrapolated to Δt → 0 |",
+         "|---|---|---|---|---|---|---|"]
     for h in levels:
         rs = [{**r, "complete": True} for r in runs if r["h"] == h]
         for key, name in (("F_mean", "⟨F⟩"), ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
@@ -294,7 +298,7 @@ def timestep_markdown(rows, checks):
                                            else "") for t, q in zip(c["h"], c["q"]))
             L.append(f"| {h:g} | {name} | {', '.join(f'{t:g}' for t in c['h'])} | {vals} | "
                      f"{', '.join(f'{d:+.3f}' for d in c['changes'])} | "
-                     f"{', '.join(_f(o, '.2f') for o in c['orders']) or '—'} |")
+                     f"{', '.join(_f(o, '.2f') for o in c['orders']) or '—'} | {_f(c.get('extrapolated'), '.3f')} |")
     return L
 
 
@@ -309,7 +313,8 @@ def fixed_step_markdown(rows, checks):
         return []
     L = ["", "The mesh at one Δt, φ0 = 0.63 (9 mm/s): the levels run at the same time step, with the observed orders "
          "in h (— where the changes alternate in sign or for two levels):", "",
-         "| Δt/(d/v) | quantity | h/d | values | changes | order |", "|---|---|---|---|---|---|"]
+         "| Δt/(d/v) | quantity | h/d | values | changes | order | extrapolated to h → 0 |",
+         "|---|---|---|---|---|---|---|"]
     for dt, rs in groups:
         for key, name in (("F_mean", "⟨F⟩"), ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
             c = convergence(rs, key)
@@ -320,7 +325,7 @@ def fixed_step_markdown(rows, checks):
                                            else "") for h, q in zip(c["h"], c["q"]))
             L.append(f"| {dt:g} | {name} | {', '.join(f'{h:g}' for h in c['h'])} | {vals} | "
                      f"{', '.join(f'{d:+.3f}' for d in c['changes'])} | "
-                     f"{', '.join(_f(o, '.2f') for o in c['orders']) or '—'} |")
+                     f"{', '.join(_f(o, '.2f') for o in c['orders']) or '—'} | {_f(c.get('extrapolated'), '.3f')} |")
     return L
 
 
@@ -443,12 +448,16 @@ def main(argv=None):
     dt_tag = "" if a.dt_per_h == DT_PER_H else f" --dt-per-h {a.dt_per_h:g}"
     stem = FIG / ("fem_overnonlocal_transition" + ("" if a.transport == "upwind" else f"_{a.transport}")
                   + ("" if a.dt_per_h == DT_PER_H else f"_dt{a.dt_per_h:g}") + ("_quick" if a.quick else ""))
+
+    def out(ext):  # the stem's name holds Δt's decimal point, which Path.with_suffix would take for a suffix
+        return stem.with_name(stem.name + ext)
+
     t0, started = time.perf_counter(), time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())
     try:
         if a.replot:
-            if not stem.with_suffix(".json").exists():
+            if not out(".json").exists():
                 raise variant_runs.Refused(f"--replot: {stem.name}.json is missing; run the study first")
-            doc = json.loads(stem.with_suffix(".json").read_text())
+            doc = json.loads(out(".json").read_text())
         else:
             runs = quick_runs(a.transport, a.dt_per_h) if a.quick else stored_runs(a.transport, a.dt_per_h)
             failed = [r for r in runs if r.get("error")]
@@ -468,13 +477,13 @@ def main(argv=None):
     rows = doc["rows"]
     md = markdown(rows, doc["meta"], doc.get("checks", []))
     FIG.mkdir(parents=True, exist_ok=True)
-    figure(rows, stem.with_suffix(".png.tmp"), doc["meta"].get("transport", "upwind"), doc["meta"]["dt_per_h"])
-    stem.with_suffix(".png.tmp").replace(stem.with_suffix(".png"))
+    figure(rows, out(".png.tmp"), doc["meta"].get("transport", "upwind"), doc["meta"]["dt_per_h"])
+    out(".png.tmp").replace(out(".png"))
     if not a.replot:
-        stem.with_suffix(".json.tmp").write_text(json.dumps(doc, indent=1))
-        stem.with_suffix(".json.tmp").replace(stem.with_suffix(".json"))
-    stem.with_suffix(".md.tmp").write_text(md)
-    stem.with_suffix(".md.tmp").replace(stem.with_suffix(".md"))
+        out(".json.tmp").write_text(json.dumps(doc, indent=1))
+        out(".json.tmp").replace(out(".json"))
+    out(".md.tmp").write_text(md)
+    out(".md.tmp").replace(out(".md"))
     print(md)
     return 0
 
