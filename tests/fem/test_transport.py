@@ -57,7 +57,9 @@ def test_bounded_in_divergence_free_flow(order, cfl, field):
     for _ in range(40):
         phi, o, i, n = tr.advance(phi, F, 0.02, 0.6, cfl=cfl)
         tot += i - o
-        assert phi.min() >= lo - 1e-14 and phi.max() <= hi + 1e-14
+        # round-off of the reconstruction and the flux sums moves a bound by ~100 ulp (the step reaches 1.05e-14
+        # below its floor with this machine's numpy/scipy, where 1e-14 once sufficed); a real overshoot is 4e-5
+        assert phi.min() >= lo - 1e-12 and phi.max() <= hi + 1e-12
     assert abs(np.sum(phi * tr.area) - M0 - tot) < 1e-13 * M0
 
 
