@@ -276,10 +276,33 @@ def orders_markdown(rows):
     return L
 
 
+def _phi0_063_runs(rows, checks):
+    """The runs at φ0 = 0.63 and the plate's own speed (9 mm/s), rows and time-step checks alike."""
+    return [{**r, "complete": True} for r in list(rows) + list(checks)
+            if r["phi0"] == 0.63 and not (r.get("check") or "").startswith("v")]
+
+
+def _sequence_lines(label, rs, size):
+    """Table lines for ⟨F⟩, σ_F, ΔL and w over the runs ``rs`` ordered by ``size`` ("h" or "dt"): the values
+    ± their errors, the changes, the observed orders and the Richardson limit (fem_mesh_convergence.convergence)."""
+    L = []
+    for key, name in (("F_mean", "⟨F⟩"), ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
+        c = convergence(rs, key, size=size)
+        if len(c["q"]) < 2:
+            continue
+        by = {r[size]: r for r in rs}
+        vals = ", ".join(f"{q:.3f}" + (f" ± {by[v][key + '_se']:.3f}" if by[v].get(key + "_se") is not None else "")
+                         for v, q in zip(c["h"], c["q"]))
+        L.append(f"| {label} | {name} | {', '.join(f'{v:g}' for v in c['h'])} | {vals} | "
+                 f"{', '.join(f'{d:+.3f}' for d in c['changes'])} | "
+                 f"{', '.join(_f(o, '.2f') for o in c['orders']) or '—'} | {_f(c.get('extrapolated'), '.3f')} |")
+    return L
+
+
 def timestep_markdown(rows, checks):
     """Time-step convergence at φ0 = 0.63 and the plate's own speed, on each level run at more than one Δt:
     the values at each Δt and, from three, the observed order in Δt (Richardson, as for h)."""
-    runs = [r for r in list(rows) + list(checks) if r["phi0"] == 0.63 and not (r.get("check") or "").startswith("v")]
+    runs = _phi0_063_runs(rows, checks)
     levels = sorted({r["h"] for r in runs if sum(q["h"] == r["h"] for q in runs) >= 2}, reverse=True)
     if not levels:
         return []
@@ -288,24 +311,13 @@ def timestep_markdown(rows, checks):
          "| h/d | quantity | Δt/(d/v) | values | changes | order | extrapolated to Δt → 0 |",
          "|---|---|---|---|---|---|---|"]
     for h in levels:
-        rs = [{**r, "complete": True} for r in runs if r["h"] == h]
-        for key, name in (("F_mean", "⟨F⟩"), ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
-            c = convergence(rs, key, size="dt")
-            if len(c["q"]) < 2:
-                continue
-            by_dt = {r["dt"]: r for r in rs}
-            vals = ", ".join(f"{q:.3f}" + (f" ± {by_dt[t][key + '_se']:.3f}" if by_dt[t].get(key + "_se") is not None
-                                           else "") for t, q in zip(c["h"], c["q"]))
-            L.append(f"| {h:g} | {name} | {', '.join(f'{t:g}' for t in c['h'])} | {vals} | "
-                     f"{', '.join(f'{d:+.3f}' for d in c['changes'])} | "
-                     f"{', '.join(_f(o, '.2f') for o in c['orders']) or '—'} | {_f(c.get('extrapolated'), '.3f')} |")
+        L += _sequence_lines(f"{h:g}", [r for r in runs if r["h"] == h], "dt")
     return L
 
 
 def fixed_step_markdown(rows, checks):
     """The mesh's own convergence at φ0 = 0.63 (9 mm/s): the levels run at one and the same Δt, with the orders."""
-    runs = [{**r, "complete": True} for r in list(rows) + list(checks)
-            if r["phi0"] == 0.63 and not (r.get("check") or "").startswith("v")]
+    runs = _phi0_063_runs(rows, checks)
     steps = sorted({round(r["dt"], 9) for r in runs}, reverse=True)
     groups = [(dt, [r for r in runs if round(r["dt"], 9) == dt]) for dt in steps]
     groups = [(dt, rs) for dt, rs in groups if len({r["h"] for r in rs}) >= 2]
@@ -316,16 +328,7 @@ def fixed_step_markdown(rows, checks):
          "| Δt/(d/v) | quantity | h/d | values | changes | order | extrapolated to h → 0 |",
          "|---|---|---|---|---|---|---|"]
     for dt, rs in groups:
-        for key, name in (("F_mean", "⟨F⟩"), ("sigma_F", "σ_F"), ("delta_L_d", "ΔL/d"), ("band_width", "w/d")):
-            c = convergence(rs, key)
-            if len(c["q"]) < 2:
-                continue
-            by_h = {r["h"]: r for r in rs}
-            vals = ", ".join(f"{q:.3f}" + (f" ± {by_h[h][key + '_se']:.3f}" if by_h[h].get(key + "_se") is not None
-                                           else "") for h, q in zip(c["h"], c["q"]))
-            L.append(f"| {dt:g} | {name} | {', '.join(f'{h:g}' for h in c['h'])} | {vals} | "
-                     f"{', '.join(f'{d:+.3f}' for d in c['changes'])} | "
-                     f"{', '.join(_f(o, '.2f') for o in c['orders']) or '—'} | {_f(c.get('extrapolated'), '.3f')} |")
+        L += _sequence_lines(f"{dt:g}", rs, "h")
     return L
 
 
