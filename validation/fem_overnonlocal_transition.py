@@ -42,7 +42,7 @@ from csplow.errors import InputError
 
 import fem_transition as ft
 import variant_runs  # validation/variant_runs.py, beside this script
-from fem_mesh_convergence import convergence, event_spacings, half_window_sigma, one, oscillates, welch, window_errors
+from fem_mesh_convergence import convergence, event_spacings, half_window_sigma, one, oscillates, welch
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -157,9 +157,9 @@ def measures(r):
         wb = np.asarray(r["w_steps"], dtype=float)[w]
         ok = np.isfinite(wb)
         out["band_width_se"] = analysis.mean_force_standard_error(x[w][ok], wb[ok], F_D=FD[ok])
+        out["delta_L_d_se"] = analysis.delta_L_standard_error(x[w], FD) if oscillates(r) else None
     except analysis.AnalysisError:
-        out["sigma_F_se"] = out["F_mean_se"] = out["cycles"] = out["band_width_se"] = None
-    out["delta_L_d_se"] = window_errors(r)[1]
+        out["sigma_F_se"] = out["F_mean_se"] = out["cycles"] = out["band_width_se"] = out["delta_L_d_se"] = None
     fm = ft.front_measures({"x_d": r["x_d"], "eta_resolved_d": r["eta_resolved_d"], "window_d": WINDOW * x[-1]})
     out.update({k: fm[k] for k in ("stationary_fraction_resolved", "renewals", "renewal_spacing_d",
                                    "front_speed_median_v", "co_moving_share")})
