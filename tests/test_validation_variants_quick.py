@@ -3,6 +3,7 @@ fem_heap, fem_overnonlocal, fem_overnonlocal_transition) run end to end in their
 other scripts' quick runs are in test_validation_quick.py.
 """
 
+import json
 import math
 import os
 import subprocess
@@ -124,6 +125,27 @@ def test_fem_overnonlocal_transition_refuses_a_time_step_without_runs():
     errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
     assert len(errors) == 1 and "--dt-per-h 0.125" in errors[0] and "allowed: 0.25" in errors[0], proc.stderr
     assert not list(FIG.glob("fem_overnonlocal_transition_dt0*"))
+
+
+def test_fem_overnonlocal_transition_checks_each_runs_time_step(tmp_path, monkeypatch):
+    """A level's Δt = C h is checked run by run, so that it may come from a study made at one fixed Δt: such a
+    run is taken where its Δt is C h to round-off, and a run at any other Δt is refused, naming the level, its Δt
+    and the one needed."""
+    monkeypatch.syspath_prepend(str(ROOT / "validation"))
+    import fem_overnonlocal_transition as fot
+    import variant_runs
+
+    monkeypatch.setattr(fot, "FIG", tmp_path)
+    want = fot._want("muscl")
+    meta = {**want, "dt_d": 0.004375, "dt_per_h": None, "command": "python validation/fem_mesh_convergence.py …"}
+    runs = [{"h": 0.07, "dt": 0.004375, "law": "filtered", "complete": True, "phi0": 0.63},
+            {"h": 0.05, "dt": 0.004375, "law": "filtered", "complete": True, "phi0": 0.63}]
+    (tmp_path / "fem_mesh_convergence_fixed.json").write_text(json.dumps({"meta": meta, "runs": runs}))
+    taken = fot._study_rows("fixed", want, 0.0625, 0.07)  # 0.0625 × 0.07 = 0.004375 (to round-off)
+    assert [r["h"] for r in taken] == [0.07]
+    with pytest.raises(variant_runs.Refused, match=r"h = 0.05 d at Δt = 0.004375 d/v, this study needs 0.003125"):
+        fot._study_rows("fixed", want, 0.0625, 0.05)
+    assert fot._study_rows("fixed", want, {"dt_d": 0.004375})[1]["h"] == 0.05
 
 
 def test_fem_heap_quick_loads_the_wedge_with_its_heap():

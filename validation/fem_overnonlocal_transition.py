@@ -15,12 +15,13 @@ speed of the front between them and the share of steps it is carried with the pl
 model's cycle for the same friction law (fem_transition.wedge_reference). Forces in ρgWd² (ρ = φ0 ρ_s), lengths
 in d. See docs/localisation.md "The over-nonlocal transition on two levels" and "The φ transport's own diffusion".
 
-    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot] [--transport muscl] [--dt-per-h 0.125]
+    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot] [--transport muscl] [--dt-per-h C]
 
 Writes docs/figures/fem_overnonlocal_transition.{json,md,png} (--quick: ..._quick.*, two φ0 on h = 0.14 d,
 16 steps, run here rather than taken from the studies; --transport muscl: ..._muscl.*, the runs made with the
 second-order φ transport, fem.transport = "muscl", on up to four levels, with the observed orders at the φ0 run
-on three or more; --dt-per-h 0.125: ..._dt0.125.*, the runs made with Δt = h/8 instead of h/4). Changes between
+on three or more; --dt-per-h 0.125 or 0.0625: ..._dt0.125.* or ..._dt0.0625.*, the runs made with Δt = h/8 or h/16
+instead of h/4). Changes between
 levels are weighed by Welch's t on the runs' load–release cycles, and ΔL carries the error of the mean spacing
 between events, because a 3 d window holds only two to six events. At Δt = h/4 the table also gives the time-step
 convergence at φ0 = 0.63 on each level run at more than one Δt (the ``CHECKS``).
@@ -64,7 +65,12 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                   0.125: {0.1: ["onl-m2-local-l0.05-muscl-dt0.125-coarse"],
                           0.07: ["onl-m2-local-l0.05-muscl-dt0.125-coarse"],
                           0.05: ["onl-m2-local-l0.05-muscl-dt0.125"],
-                          0.035: ["onl-m2-local-l0.05-muscl-dt0.125-h0.035"]}}}
+                          0.035: ["onl-m2-local-l0.05-muscl-dt0.125-h0.035"]},
+                  # h = 0.07 d's Δt = h/16 is the fixed-Δt run at 0.004375 d/v
+                  0.0625: {0.1: ["onl-m2-local-l0.05-muscl-dt0.0625-h0.1"],
+                           0.07: ["onl-m2-local-l0.05-muscl-dtfix0.004375-h0.07"],
+                           0.05: ["onl-m2-local-l0.05-muscl-dt0.0625"],
+                           0.035: ["onl-m2-local-l0.05-muscl-dt0.0625-h0.035"]}}}
 # at φ0 = 0.63: the plate speed (2 and 8 cm/s on the paper's 8 cm plate at its Froude number) and the time step
 # (Δt/h, or {"dt_d": Δt in d/v} for one Δt on every level)
 CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
@@ -79,7 +85,12 @@ CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.spee
                     ("Δt = h/8", "onl-m2-local-l0.05-muscl-dt0.125-h0.035", {}, 0.125),
                     # h = 0.035 d's Δt = h/8 on the coarser levels: the mesh's error at one Δt
                     ("Δt = 0.004375 d/v", "onl-m2-local-l0.05-muscl-dtfix0.004375-h0.07", {}, {"dt_d": 0.004375}),
-                    ("Δt = 0.004375 d/v", "onl-m2-local-l0.05-muscl-dtfix0.004375-h0.05", {}, {"dt_d": 0.004375})]}
+                    ("Δt = 0.004375 d/v", "onl-m2-local-l0.05-muscl-dtfix0.004375-h0.05", {}, {"dt_d": 0.004375}),
+                    ("Δt = h/16", "onl-m2-local-l0.05-muscl-dt0.0625-h0.1", {}, 0.0625),
+                    ("Δt = h/16", "onl-m2-local-l0.05-muscl-dt0.0625-h0.035", {}, 0.0625),
+                    # h = 0.035 d's Δt = h/16 on the coarser levels
+                    ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07", {}, {"dt_d": 0.0021875}),
+                    ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05", {}, {"dt_d": 0.0021875})]}
 QUICK = {"phi0": [0.58, 0.63], "h": 0.14, "steps": 16}
 WINDOW = 0.5  # the analysis window starts at this share of the drag (fem_mesh_convergence's second half)
 
@@ -93,16 +104,25 @@ def _law(transport):
     return LAW if transport == "upwind" else {**LAW, "fem.transport": transport}
 
 
-def _want(time=DT_PER_H, transport="upwind", **changes):
-    """The study settings a run must have been made with; ``time``: Δt/h, or {"dt_d": Δt} for one Δt on every
-    level."""
-    steps = {"dt_per_h": None, **time} if isinstance(time, dict) else {"dt_per_h": time}
-    return {"scene": "paper-bulk", "top": "fixed", "distance_d": DISTANCE, **steps,
+def _want(transport="upwind", **changes):
+    """The study settings a run must have been made with, its time step apart (``_time_step_of``)."""
+    return {"scene": "paper-bulk", "top": "fixed", "distance_d": DISTANCE,
             "filter_length": ELL, "overrides": variant_runs.as_floats({**PLATE, **_law(transport), **changes})}
 
 
-def _study_rows(tag, want, h=None):
-    """The complete runs of study ``tag`` (on level ``h`` if given), after checking that it ran as ``want``."""
+def _time_step_of(time, h):
+    """The time step Δt/(d/v) on level ``h`` of ``time``: Δt/h, or {"dt_d": Δt} for one Δt on every level.
+
+    >>> _time_step_of(0.0625, 0.07), _time_step_of({"dt_d": 0.004375}, 0.05)
+    (0.004375, 0.004375)
+    """
+    return time["dt_d"] if isinstance(time, dict) else time * h
+
+
+def _study_rows(tag, want, time, h=None):
+    """The complete runs of study ``tag`` (on level ``h`` if given), after checking that it ran as ``want`` with
+    the time step ``time`` (checked run by run, so that a level's Δt = C h may come from a study run at one fixed
+    Δt)."""
     path = FIG / f"fem_mesh_convergence_{tag}.json"
     if not path.exists():
         raise variant_runs.Refused(f"{path.name} is missing: run its study (the command in docs/localisation.md)")
@@ -110,22 +130,26 @@ def _study_rows(tag, want, h=None):
     got = {k: doc["meta"].get(k) for k in want}
     if got != want:
         raise variant_runs.Refused(f"{path.name} was run with {got}, this study needs {want}")
-    return [{**r, "reused_from": f"{path.name} ({doc['meta']['command']})"} for r in doc["runs"]
-            if r.get("complete") and r["law"] == "filtered" and (h is None or r["h"] == h)]
+    rows = [r for r in doc["runs"] if r.get("complete") and r["law"] == "filtered" and (h is None or r["h"] == h)]
+    wrong = [r for r in rows if not math.isclose(r["dt"], _time_step_of(time, r["h"]), rel_tol=1e-9)]
+    if wrong:
+        raise variant_runs.Refused(f"{path.name} ran h = {wrong[0]['h']:g} d at Δt = {wrong[0]['dt']:g} d/v, this "
+                                   f"study needs {_time_step_of(time, wrong[0]['h']):g}")
+    return [{**r, "reused_from": f"{path.name} ({doc['meta']['command']})"} for r in rows]
 
 
 def stored_runs(transport="upwind", dt_per_h=DT_PER_H):
     """Every complete run of ``RUNS[transport][dt_per_h]``, checked against this study's law, plate, drag and
     time step."""
     rows = [r for h, tags in RUNS[transport][dt_per_h].items() for tag in tags
-            for r in _study_rows(tag, _want(dt_per_h, transport), h)]
+            for r in _study_rows(tag, _want(transport), dt_per_h, h)]
     return sorted(rows, key=lambda r: (-r["h"], r["phi0"]))
 
 
 def check_runs(transport="upwind"):
     """The runs of ``CHECKS[transport]`` (the plate speed and the time step at φ0 = 0.63), each labelled."""
     return [{**r, "check": label} for label, tag, changes, c in CHECKS[transport]
-            for r in _study_rows(tag, _want(c, transport, **changes))]
+            for r in _study_rows(tag, _want(transport, **changes), c)]
 
 
 def quick_runs(transport="upwind", dt_per_h=DT_PER_H):
@@ -147,6 +171,9 @@ def measures(r):
            "theta_range_deg": [float(theta[w].min()), float(theta[w].max())],
            "band_width": r["band_width"], "cpu_s": r["cpu_s"], "elements": r["elements"],
            "reused_from": r.get("reused_from"), "travel_d": float(x[-1]), "dt": r["dt"], "check": r.get("check"),
+           # the dilatancy's implicit factor in the band (fem_time_step.py): its rate is the law's / (1 + this)
+           "implicit_factor_band": (sc.material.dilatancy_K * r["phi0"] * r["gd_band"] * r["dt"]
+                                    if r.get("gd_band") else None),
            "complete": True}
     try:
         FD = analysis.drag_force(x[w], F[w])
@@ -239,15 +266,16 @@ def markdown(rows, meta, checks=()):
     if checks:
         L += ["", "At φ0 = 0.63, the plate speed (4.5 and 18 mm/s: 2 and 8 cm/s on the paper's plate at its Froude "
               "number; the runs above: 9 mm/s) and the time step (the runs above: Δt = h/4), beside the run they vary:",
-              "", "| run | h/d | Δt/(d/v) | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL ± SE (spacings) | η̃ stationary "
-              "| renewals |",
-              "|---|---|---|---|---|---|---|---|"]
+              "", "| run | h/d | Δt/(d/v) | K φ0 γ̇ Δt | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL ± SE (spacings) | "
+              "η̃ stationary | renewals |",
+              "|---|---|---|---|---|---|---|---|---|"]
         listed = []
         for c in checks:
             base = [r for r in rows if r["phi0"] == c["phi0"] and r["h"] == c["h"] and r not in listed]
             listed += base
             for r, label in [(b, "reference (9 mm/s, Δt = h/4)") for b in base] + [(c, c["check"])]:
-                L.append(f"| {label} | {r['h']:g} | {r['dt']:g} | {_mean_cell(r)} | {_sigma_cell(r)} | "
+                L.append(f"| {label} | {r['h']:g} | {r['dt']:g} | {_f(r.get('implicit_factor_band'), '.3f')} | "
+                         f"{_mean_cell(r)} | {_sigma_cell(r)} | "
                          f"{_delta_L_cell(r)} | {_f(r['stationary_fraction_resolved'], '.3f')} | {r['renewals']} |")
     L += ["", "Runs taken from the fem_mesh_convergence studies:", ""]
     L += sorted({f"- {r['reused_from']}" for r in list(rows) + list(checks) if r.get("reused_from")})
