@@ -21,10 +21,10 @@ Writes docs/figures/fem_overnonlocal_transition.{json,md,png} (--quick: ..._quic
 16 steps, run here rather than taken from the studies; --transport muscl: ..._muscl.*, the runs made with the
 second-order φ transport, fem.transport = "muscl", on up to four levels, with the observed orders at the φ0 run
 on three or more; --dt-per-h 0.125 or 0.0625: ..._dt0.125.* or ..._dt0.0625.*, the runs made with Δt = h/8 or h/16
-instead of h/4). Changes between
-levels are weighed by Welch's t on the runs' load–release cycles, and ΔL carries the error of the mean spacing
-between events, because a 3 d window holds only two to six events. At Δt = h/4 the table also gives the time-step
-convergence at φ0 = 0.63 on each level run at more than one Δt (the ``CHECKS``).
+instead of h/4). Changes between levels are weighed by Welch's t on the runs' load–release cycles, and ΔL carries
+the error of the mean spacing between events, because a 3 d window holds only two to seven events. At Δt = h/4 the
+table also gives the time-step convergence at φ0 = 0.63 on each level run at more than one Δt (the ``CHECKS``), and
+..._timestep.png draws σ_F, ΔL and ⟨F⟩ there against Δt, one line per level.
 """
 
 from __future__ import annotations
@@ -436,6 +436,42 @@ def figure(rows, path, transport="upwind", dt_per_h=DT_PER_H):
     plt.close(fig)
 
 
+def timestep_figure(rows, checks, path, transport="upwind"):
+    """σ_F, ΔL, ⟨F⟩ and the loaded band's peak force at φ0 = 0.63 (9 mm/s) against Δt, one line per level: where
+    the time step's error ends and the mesh's begins."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = _phi0_063_runs(rows, checks)
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.6))
+    for k, h in enumerate(sorted({r["h"] for r in runs}, reverse=True)):
+        rs = sorted((r for r in runs if r["h"] == h), key=lambda r: r["dt"])
+        dt = [r["dt"] for r in rs]
+        style = {"color": f"C{k}", "capsize": 3, "fmt": "o-", "label": f"h = {h:g} d"}
+        ax[0].errorbar(dt, [r["sigma_F"] for r in rs], yerr=[r.get("sigma_F_se") or 0.0 for r in rs], **style)
+        dl = [(r["dt"], r["delta_L_d"], r.get("delta_L_d_se") or 0.0) for r in rs if r["delta_L_d"]]
+        if dl:
+            ax[1].errorbar(*zip(*[(a, b) for a, b, _ in dl]), yerr=[c for *_, c in dl], **style)
+        ax[2].errorbar(dt, [r["F_mean"] for r in rs], yerr=[r.get("F_mean_se") or 0.0 for r in rs], **style)
+        ax[2].plot(dt, [r["F_max"] for r in rs], "^:", color=f"C{k}", mfc="white")
+    for a, name in zip(ax, (r"$\sigma_F$ / ρgWd²", r"$\Delta L$ / d", r"⟨F⟩ (●) and F max (△) / ρgWd²")):
+        a.set_xscale("log")
+        a.set_xlabel(r"time step $\Delta t$ / (d/v)")
+        a.set_ylabel(name)
+        a.legend(fontsize=8)
+    ax[0].set_title(r"(a) the renewals' size")
+    ax[1].set_title(r"(b) their spacing (± its error)")
+    ax[2].set_title("(c) the mean force and the loaded band's peak")
+    ax[1].set_ylim(bottom=0.0)
+    fig.suptitle(f"FEM plow, over-nonlocal strength (ℓ = {ELL:g} d, m = {M:g}), {transport} φ transport, φ0 = 0.63: "
+                 "the time step and the mesh (second half of 6 d)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=150, format="png")
+    plt.close(fig)
+
+
 def wedge_cycle(phi0):
     """The wedge model's cycle for the law at ``phi0`` (fem_transition.wedge_reference), forces in ρgWd²; ``raw``:
     fem_transition's own dict, in N."""
@@ -510,6 +546,9 @@ def main(argv=None):
     FIG.mkdir(parents=True, exist_ok=True)
     figure(rows, out(".png.tmp"), doc["meta"].get("transport", "upwind"), doc["meta"]["dt_per_h"])
     out(".png.tmp").replace(out(".png"))
+    if len({r["h"] for r in _phi0_063_runs(rows, doc.get("checks", []))}) >= 2 and doc.get("checks"):
+        timestep_figure(rows, doc["checks"], out("_timestep.png.tmp"), doc["meta"].get("transport", "upwind"))
+        out("_timestep.png.tmp").replace(out("_timestep.png"))
     if not a.replot:
         out(".json.tmp").write_text(json.dumps(doc, indent=1))
         out(".json.tmp").replace(out(".json"))
