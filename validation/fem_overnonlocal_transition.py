@@ -443,6 +443,7 @@ def timestep_figure(rows, checks, path, transport="upwind"):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     runs = _phi0_063_runs(rows, checks)
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.6))
@@ -458,6 +459,9 @@ def timestep_figure(rows, checks, path, transport="upwind"):
         ax[2].plot(dt, [r["F_max"] for r in rs], "^:", color=f"C{k}", mfc="white")
     for a, name in zip(ax, (r"$\sigma_F$ / ρgWd²", r"$\Delta L$ / d", r"⟨F⟩ (●) and F max (△) / ρgWd²")):
         a.set_xscale("log")
+        a.set_xticks([0.002, 0.004, 0.008, 0.016])
+        a.xaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        a.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # the minor labels collide
         a.set_xlabel(r"time step $\Delta t$ / (d/v)")
         a.set_ylabel(name)
         a.legend(fontsize=8)
