@@ -454,7 +454,8 @@ def timestep_figure(rows, checks, path, transport="upwind"):
         ax[0].errorbar(dt, [r["sigma_F"] for r in rs], yerr=[r.get("sigma_F_se") or 0.0 for r in rs], **style)
         dl = [(r["dt"], r["delta_L_d"], r.get("delta_L_d_se") or 0.0) for r in rs if r["delta_L_d"]]
         if dl:
-            ax[1].errorbar(*zip(*[(a, b) for a, b, _ in dl]), yerr=[c for *_, c in dl], **style)
+            x, y, err = zip(*dl)
+            ax[1].errorbar(x, y, yerr=err, **style)
         ax[2].errorbar(dt, [r["F_mean"] for r in rs], yerr=[r.get("F_mean_se") or 0.0 for r in rs], **style)
         ax[2].plot(dt, [r["F_max"] for r in rs], "^:", color=f"C{k}", mfc="white")
     for a, name in zip(ax, (r"$\sigma_F$ / ρgWd²", r"$\Delta L$ / d", r"⟨F⟩ (●) and F max (△) / ρgWd²")):
@@ -550,7 +551,7 @@ def main(argv=None):
     FIG.mkdir(parents=True, exist_ok=True)
     figure(rows, out(".png.tmp"), doc["meta"].get("transport", "upwind"), doc["meta"]["dt_per_h"])
     out(".png.tmp").replace(out(".png"))
-    if len({r["h"] for r in _phi0_063_runs(rows, doc.get("checks", []))}) >= 2 and doc.get("checks"):
+    if doc.get("checks"):
         timestep_figure(rows, doc["checks"], out("_timestep.png.tmp"), doc["meta"].get("transport", "upwind"))
         out("_timestep.png.tmp").replace(out("_timestep.png"))
     if not a.replot:
