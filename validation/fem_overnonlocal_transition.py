@@ -44,6 +44,7 @@ from csplow.errors import InputError
 import fem_transition as ft
 import variant_runs  # validation/variant_runs.py, beside this script
 from fem_mesh_convergence import convergence, event_spacings, half_window_sigma, one, oscillates, welch
+from fem_time_step import implicit_factor
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -171,9 +172,7 @@ def measures(r):
            "theta_range_deg": [float(theta[w].min()), float(theta[w].max())],
            "band_width": r["band_width"], "cpu_s": r["cpu_s"], "elements": r["elements"],
            "reused_from": r.get("reused_from"), "travel_d": float(x[-1]), "dt": r["dt"], "check": r.get("check"),
-           # the dilatancy's implicit factor in the band (fem_time_step.py): its rate is the law's / (1 + this)
-           "implicit_factor_band": (sc.material.dilatancy_K * r["phi0"] * r["gd_band"] * r["dt"]
-                                    if r.get("gd_band") else None),
+           "implicit_factor_band": implicit_factor(sc.material.dilatancy_K, r["phi0"], r.get("gd_band"), r["dt"]),
            "complete": True}
     try:
         FD = analysis.drag_force(x[w], F[w])

@@ -46,14 +46,24 @@ CASES = {
 QUANTITIES = ("F_mean", "sigma_F", "delta_L_d", "band_width")
 
 
+def implicit_factor(K, phi0, gd, dt):
+    """The dilatancy's implicit factor K φ0 γ̇ Δt: the march dilates at the law's rate / (1 + this); None
+    without a shear rate.
+
+    >>> implicit_factor(4.0, 0.5, 10.0, 0.01), implicit_factor(4.0, 0.5, None, 0.01)
+    (0.2, None)
+    """
+    return K * phi0 * gd * dt if gd else None
+
+
 def run_one(case, phi0, h, dt, distance, max_steps, initial_outer):
     c = CASES[case]
     row = one("paper-bulk", phi0, h, c["law"], 0.0, distance, dt, max_steps, initial_outer, "fixed", c["overrides"])
     row["case"] = case  # row["dt"] is set by one()
     sc = load_scene("paper-bulk").with_values(c["overrides"])
     K = sc.material.dilatancy_K
-    row["implicit_factor"] = (K * phi0 * row["gd99"] * dt) if row.get("gd99") else None
-    row["implicit_factor_band"] = (K * phi0 * row["gd_band"] * dt) if row.get("gd_band") else None
+    row["implicit_factor"] = implicit_factor(K, phi0, row.get("gd99"), dt)
+    row["implicit_factor_band"] = implicit_factor(K, phi0, row.get("gd_band"), dt)
     return row
 
 
