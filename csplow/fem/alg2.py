@@ -222,8 +222,29 @@ def project(Lam_norm, r, p, phi, law, delta=0.0, s0=None, newton=False):
     return np.where(yielded, root, 0.0)
 
 
-def dilatancy_rate(law, phi_q, gd, py, dt=0.0, fluidity=None, g_q=None, creep_dilates=True):
-    """div u = tan psi(phi, I) gamma_dot_v, linearly implicit in phi when ``dt`` > 0 (see ALG2.solve).
+DILATANCY_STEPS = ("implicit", "exponential")
+
+
+def step_factor(x, step="implicit"):
+    """The factor on the law's rate K (phi - phi_eq) gamma_dot that one march step of x = K phi gamma_dot dt
+    applies: ``"implicit"`` 1 / (1 + x) (linearly implicit Euler: local error x^2/2 of phi - phi_eq, first
+    order) or ``"exponential"`` (1 - e^-x) / x, the exact relaxation of phi - phi_eq over the step at the
+    step's phi and gamma_dot (its local error is (phi - phi_eq)/phi times the implicit one). Both are 1 at
+    x = 0 and bring phi to phi_eq at most, never past it (x -> infinity: 1/x).
+
+    >>> [round(float(step_factor(x, s)), 6) for s in DILATANCY_STEPS for x in (0.0, 0.3)]
+    [1.0, 0.769231, 1.0, 0.863939]
+    """
+    x = np.asarray(x, dtype=float)
+    if step == "implicit":
+        return 1.0 / (1.0 + x)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(x > 1e-8, -np.expm1(-x) / np.where(x > 1e-8, x, 1.0), 1.0 - 0.5 * x)
+
+
+def dilatancy_rate(law, phi_q, gd, py, dt=0.0, fluidity=None, g_q=None, creep_dilates=True, step="implicit"):
+    """div u = tan psi(phi, I) gamma_dot_v, implicit in phi when ``dt`` > 0 (see ALG2.solve; ``step``: how,
+    step_factor).
 
     gamma_dot_v is the shear rate that dilates: the flow's gamma_dot, or with ``creep_dilates=False`` under
     the nonlocal law (``fluidity`` and its quadrature-point ``g_q``) the local law's rate at the current
@@ -238,7 +259,9 @@ def dilatancy_rate(law, phi_q, gd, py, dt=0.0, fluidity=None, g_q=None, creep_di
         gd_v = np.minimum(gd, mu * fluidity.local(mu, np.maximum(py, 0.0), phi_q))
     g = law.tan_psi(phi_q, I) * gd_v
     if dt > 0:
-        g = g / (1.0 + law.K * phi_q * gd * dt)
+        x = law.K * phi_q * gd * dt
+        # (the implicit rule divides, as it always has: its results stay bit for bit those of earlier runs)
+        g = g / (1.0 + x) if step == "implicit" else g * step_factor(x, step)
     return g
 
 
@@ -311,7 +334,8 @@ class ALG2:
 
     def __init__(self, problem, law, r0=1.0, r_floor_depth=0.05, p_floor=0.0, tol=1e-4, max_iter=3000,
                  phi_ref=None, relax=0.1, pmode="smooth", delta=0.0, anderson=0, rb_factor=1.0, fluidity=None,
-                 fluidity_every=10, creep_dilates=True, factorised=None, stall_window=None):
+                 fluidity_every=10, creep_dilates=True, factorised=None, stall_window=None,
+                 dilatancy_step="implicit"):
         self.pb, self.law = problem, law
         # None: no stall test (the verification problems run to max_iter as before); the plow gives STALL_WINDOW
         self.stall_window = None if stall_window is None else int(stall_window)
@@ -335,6 +359,9 @@ class ALG2:
         # the fluidity g, updated from the current shear rate every ``fluidity_every`` iterations
         self.fluidity, self.fluidity_every = fluidity, int(fluidity_every)
         self.creep_dilates = bool(creep_dilates)
+        if dilatancy_step not in DILATANCY_STEPS:
+            raise ValueError(f"dilatancy_step {dilatancy_step!r}: allowed {DILATANCY_STEPS}")
+        self.dilatancy_step = dilatancy_step
         self.freeze_wall = False  # True: the wall's normal stress is held (lagged from the last step)
         # lag_pressure: the yield pressure (and wall normal stress) are those of the previous step,
         # so each step is a convex problem (converges); they are relaxed towards the new pressure
@@ -446,7 +473,7 @@ class ALG2:
             if mu_w > 0:
                 rhs = rhs + pb.plate_uzT_w @ (self.rb * s_b - lam_b).ravel()
             if dilatancy and law.K > 0:
-                g = dilatancy_rate(law, phi_dq, gd, py, dt, fl, g_q, self.creep_dilates)
+                g = dilatancy_rate(law, phi_dq, gd, py, dt, fl, g_q, self.creep_dilates, self.dilatancy_step)
             else:
                 g = np.zeros_like(gd)
             G = D.divergence_load(g)

@@ -40,6 +40,12 @@ SETTINGS: dict[str, Field] = {
                            "yielded material (true), or keeps its volume (false: the dilatancy uses the local law's "
                            "rate mu g_loc <= gamma_dot at the current stress ratio; a probe of what erodes the dense "
                            "bed, docs/localisation.md)"),
+    "dilatancy_step": Field(str, "implicit", "", "how a march step integrates the dilatancy's relaxation of phi "
+                            "towards phi_eq, at x = K phi gamma_dot time_step: 'implicit' (linearly implicit Euler, the rate "
+                            "times 1/(1 + x); its local error is x^2/2 of phi - phi_eq) or 'exponential' (the exact "
+                            "relaxation at the step's phi and gamma_dot, the rate times (1 - e^-x)/x; its local error is "
+                            "(phi - phi_eq)/phi, about 1/20, of the implicit one); both stop at phi_eq "
+                            "(docs/fem.md, docs/localisation.md)", choices=("implicit", "exponential")),
     "inertia": Field(float, 0.0, "", "factor on the bed's inertia rho Du/Dt (rho = phi rho_s; in the plow's units "
                      "Fr^2 phi Du/Dt, Fr^2 = v^2/(g d)): 0 = quasi-static (the default), 1 = the physical inertia, "
                      "> 1 exaggerates it (a probe of what renewal would need, docs/localisation.md); backward Euler "

@@ -54,3 +54,56 @@ def test_both_is_the_shared_law():
 def test_unknown_rate_terms_are_refused():
     with pytest.raises(InputError, match="fem.rate_terms.*both.*friction.*dilatancy"):
         SCENE.with_values({"fem.rate_terms": "none"})
+
+
+def _relax(law, phi0, gd, p, dt, n, step):
+    """A material point sheared at gamma_dot under the march's dilatancy: d phi/dt = -phi div u."""
+    phi, out = phi0, [phi0]
+    for _ in range(n):
+        phi = phi * (1.0 - dt * float(dilatancy_rate(law, np.array(phi), gd, np.array(p), dt=dt, step=step)))
+        out.append(phi)
+    return np.array(out)
+
+
+def test_dilatancy_steps_converge_at_first_order_with_the_exponential_error_smaller_by_y_over_phi_eq():
+    """``fem.dilatancy_step``. At fixed γ̇ and I the point relaxes as dφ/dt = −K γ̇ φ (φ − φ_eq), whose exact
+    solution (y = φ − φ_eq, c = K γ̇) is y(t) = φ_eq y0 e^{−c φ_eq t} / (φ_eq + y0 (1 − e^{−c φ_eq t})).
+    Over two relaxation times, at x = K φ0 γ̇ Δt = 0.3, 0.15, 0.075, both steps are first order (observed
+    order 1 ± 0.1). Their local errors are x²/2 · φ_eq/φ and x²/2 · y/φ (Taylor), so the exponential step's
+    error is at most y0/φ_eq = 0.045 of the implicit one's (measured 0.021)."""
+    law = Law.from_scene(SCENE)
+    gd, I, phi0 = 10.0, 1e-3, 0.63
+    p = (law.c_I * gd / I) ** 2
+    phi_eq = law.phi_c - law.a * I
+    c, y0 = law.K * gd, phi0 - phi_eq
+    T = 2.0 / (c * phi_eq)
+    e = np.exp(-c * phi_eq * T)
+    exact = phi_eq + phi_eq * y0 * e / (phi_eq + y0 * (1.0 - e))
+    err = {}
+    for step in ("implicit", "exponential"):
+        err[step] = []
+        for x in (0.3, 0.15, 0.075):
+            n = int(round(T * law.K * phi0 * gd / x))
+            err[step].append(abs(_relax(law, phi0, gd, p, T / n, n, step)[-1] - exact))
+        orders = np.log2(np.array(err[step][:-1]) / np.array(err[step][1:]))
+        assert np.all(np.abs(orders - 1.0) < 0.1), (step, orders)
+    assert np.all(np.array(err["exponential"]) < y0 / phi_eq * np.array(err["implicit"]))
+
+
+def test_exponential_dilatancy_step_stops_at_phi_eq_where_the_step_is_far_too_large():
+    """At the tip (γ̇ = 8/h, h = 0.1 d, Δt = 0.08 d/v: K φ γ̇ Δt = 17) the exponential step, like the implicit
+    one (tests/fem/test_newton.py), takes φ monotonically to φ_eq and not past it: φ − φ_eq shrinks by
+    e^{−17} per step, to round-off of φ_eq (1e-12) within two steps."""
+    law = Law.from_scene(load_scene("paper-bulk"))
+    gd, dt, I = 8 / 0.1, 0.08, 1e-3
+    p = (law.c_I * gd / I) ** 2
+    phi_eq = law.phi_c - law.a * I
+    phi = _relax(law, 0.619, gd, p, dt, 20, "exponential")
+    assert law.K * 0.619 * gd * dt > 10
+    assert np.all(phi - phi_eq >= -1e-12) and np.all(np.diff(phi) <= 1e-15)
+    assert abs(phi[2] - phi_eq) < 1e-12
+
+
+def test_unknown_dilatancy_step_is_refused():
+    with pytest.raises(InputError, match="fem.dilatancy_step.*implicit.*exponential"):
+        SCENE.with_values({"fem.dilatancy_step": "midpoint"})
