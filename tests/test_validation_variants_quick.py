@@ -148,6 +148,26 @@ def test_fem_overnonlocal_transition_checks_each_runs_time_step(tmp_path, monkey
     assert fot._study_rows("fixed", want, {"dt_d": 0.004375})[1]["h"] == 0.05
 
 
+def test_fem_overnonlocal_transition_keeps_the_dilatancy_steps_apart(tmp_path, monkeypatch):
+    """The exponential dilatancy step's scheme takes only runs made with fem.dilatancy_step = "exponential", and
+    the implicit scheme only runs without it: a study of the other step is refused, naming what it was run with."""
+    monkeypatch.syspath_prepend(str(ROOT / "validation"))
+    import fem_overnonlocal_transition as fot
+    import variant_runs
+
+    monkeypatch.setattr(fot, "FIG", tmp_path)
+    runs = [{"h": 0.05, "dt": 0.0125, "law": "filtered", "complete": True, "phi0": 0.63}]
+    for scheme in ("muscl", "muscl-exponential"):
+        meta = {**fot._want(scheme), "dt_d": None, "dt_per_h": 0.25, "command": "python validation/…"}
+        (tmp_path / f"fem_mesh_convergence_{scheme}.json").write_text(json.dumps({"meta": meta, "runs": runs}))
+    assert fot._want("muscl-exponential")["overrides"]["fem.dilatancy_step"] == "exponential"
+    assert "fem.dilatancy_step" not in fot._want("muscl")["overrides"]
+    for scheme, other in (("muscl", "muscl-exponential"), ("muscl-exponential", "muscl")):
+        assert fot._study_rows(scheme, fot._want(scheme), 0.25)[0]["h"] == 0.05
+        with pytest.raises(variant_runs.Refused, match="was run with .*this study needs"):
+            fot._study_rows(other, fot._want(scheme), 0.25)
+
+
 def test_fem_heap_quick_loads_the_wedge_with_its_heap():
     """The local law with the fixed top and under a heap capped at d/4, 16 steps: both start from the same flat
     bed (their first forces agree to 1 %; only the domain's length differs), and the heap that builds on the

@@ -15,13 +15,15 @@ speed of the front between them and the share of steps it is carried with the pl
 model's cycle for the same friction law (fem_transition.wedge_reference). Forces in ρgWd² (ρ = φ0 ρ_s), lengths
 in d. See docs/localisation.md "The over-nonlocal transition on two levels" and "The φ transport's own diffusion".
 
-    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot] [--transport muscl] [--dt-per-h C]
+    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot] [--transport muscl | muscl-exponential] [--dt-per-h C]
 
 Writes docs/figures/fem_overnonlocal_transition.{json,md,png} (--quick: ..._quick.*, two φ0 on h = 0.14 d,
 16 steps, run here rather than taken from the studies; --transport muscl: ..._muscl.*, the runs made with the
 second-order φ transport, fem.transport = "muscl", on up to four levels, with the observed orders at the φ0 run
 on three or more; --dt-per-h 0.125 or 0.0625: ..._dt0.125.* or ..._dt0.0625.*, the runs made with Δt = h/8 or h/16
-instead of h/4). Changes between levels are weighed by Welch's t on the runs' load–release cycles, and ΔL carries
+instead of h/4; --transport muscl-exponential: ..._muscl-exponential.*, the runs made with the exponential dilatancy
+step, fem.dilatancy_step = "exponential", whose time-step figure draws the implicit step's runs on the same levels
+dashed). Changes between levels are weighed by Welch's t on the runs' load–release cycles, and ΔL carries
 the error of the mean spacing between events, because a 3 d window holds only two to seven events. At Δt = h/4 the
 table also gives the time-step convergence at φ0 = 0.63 on each level run at more than one Δt (the ``CHECKS``), and
 ..._timestep.png draws σ_F, ΔL and ⟨F⟩ there against Δt, one line per level.
@@ -71,7 +73,9 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                   0.0625: {0.1: ["onl-m2-local-l0.05-muscl-dt0.0625-h0.1"],
                            0.07: ["onl-m2-local-l0.05-muscl-dtfix0.004375-h0.07"],
                            0.05: ["onl-m2-local-l0.05-muscl-dt0.0625"],
-                           0.035: ["onl-m2-local-l0.05-muscl-dt0.0625-h0.035"]}}}
+                           0.035: ["onl-m2-local-l0.05-muscl-dt0.0625-h0.035"]}},
+        # the exponential dilatancy step (fem.dilatancy_step): the time step's share that is the implicit rule's
+        "muscl-exponential": {0.25: {0.05: ["onl-m2-local-l0.05-muscl-exp-h0.05"]}}}
 # at φ0 = 0.63: the plate speed (2 and 8 cm/s on the paper's 8 cm plate at its Froude number) and the time step
 # (Δt/h, or {"dt_d": Δt in d/v} for one Δt on every level)
 CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
@@ -91,7 +95,12 @@ CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.spee
                     ("Δt = h/16", "onl-m2-local-l0.05-muscl-dt0.0625-h0.035", {}, 0.0625),
                     # h = 0.035 d's Δt = h/16 on the coarser levels
                     ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07", {}, {"dt_d": 0.0021875}),
-                    ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05", {}, {"dt_d": 0.0021875})]}
+                    ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05", {}, {"dt_d": 0.0021875})],
+          "muscl-exponential": [("Δt = h/8", "onl-m2-local-l0.05-muscl-exp-dt0.125-h0.05", {}, 0.125)]}
+# the schemes' settings beyond LAW; a scheme named base-variant is drawn against its base's runs (REFERENCE)
+SCHEMES = {"upwind": {}, "muscl": {"fem.transport": "muscl"},
+           "muscl-exponential": {"fem.transport": "muscl", "fem.dilatancy_step": "exponential"}}
+REFERENCE = {"muscl-exponential": "muscl"}
 QUICK = {"phi0": [0.58, 0.63], "h": 0.14, "steps": 16}
 WINDOW = 0.5  # the analysis window starts at this share of the drag (fem_mesh_convergence's second half)
 
@@ -101,8 +110,19 @@ def scene(phi0):
 
 
 def _law(transport):
-    """The law's settings; the upwind runs predate fem.transport and hold its default by leaving it out."""
-    return LAW if transport == "upwind" else {**LAW, "fem.transport": transport}
+    """The law's settings for a scheme of ``SCHEMES`` (the upwind runs predate fem.transport and hold its default
+    by leaving it out; the implicit dilatancy step likewise)."""
+    return {**LAW, **SCHEMES[transport]}
+
+
+def scheme_label(transport):
+    """The scheme in words, for titles.
+
+    >>> scheme_label("muscl"), scheme_label("muscl-exponential")
+    ('muscl φ transport', 'muscl φ transport, exponential dilatancy step')
+    """
+    base, _, step = transport.partition("-")
+    return f"{base} φ transport" + (f", {step} dilatancy step" if step else "")
 
 
 def _want(transport="upwind", **changes):
@@ -228,8 +248,8 @@ def _z(a, b, key):
 
 def markdown(rows, meta, checks=()):
     L = [f"The over-nonlocal transition ({meta['mode']} mode, `{meta['command']}`): the paper's law on the 16-grain "
-         f"plate, μ_eff of {M:g} φ̄ − {M - 1:g} φ with ℓ = {ELL:g} d, tan ψ on φ, φ transport "
-         f"{meta.get('transport', 'upwind')}, fixed top, Δt = {meta.get('dt_per_h', DT_PER_H):g} h, "
+         f"plate, μ_eff of {M:g} φ̄ − {M - 1:g} φ with ℓ = {ELL:g} d, tan ψ on φ, "
+         f"{scheme_label(meta.get('transport', 'upwind'))}, fixed top, Δt = {meta.get('dt_per_h', DT_PER_H):g} h, "
          f"{DISTANCE:g} d; measured over x ≥ {WINDOW:g} of the drag. σ_F ± its batch-means error (each half of the "
          "window); ΔL ± its error (the spacings' s/√m, csplow.analysis) with the spacings of the crossings; the band "
          "width w ± its batch-means error; η̃: the resolved front at half depth (stationary share, "
@@ -428,16 +448,17 @@ def figure(rows, path, transport="upwind", dt_per_h=DT_PER_H):
     dense = max(rows, key=lambda r: (r["phi0"], -r["h"]))
     trajectory(ax[1, 1], dense)
     fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, over-nonlocal strength (ℓ = {ELL:g} d, m = {M:g}, "
-                 f"local dilatancy, {transport} φ transport, Δt = {dt_per_h:g} h):\nthe transition on {len(levels)} "
+                 f"local dilatancy, {scheme_label(transport)}, Δt = {dt_per_h:g} h):\nthe transition on {len(levels)} "
                  "levels")
     fig.tight_layout()
     fig.savefig(path, dpi=150, format="png")
     plt.close(fig)
 
 
-def timestep_figure(rows, checks, path, transport="upwind"):
+def timestep_figure(rows, checks, path, transport="upwind", reference=None):
     """σ_F, ΔL, ⟨F⟩ and the loaded band's peak force at φ0 = 0.63 (9 mm/s) against Δt, one line per level: where
-    the time step's error ends and the mesh's begins."""
+    the time step's error ends and the mesh's begins. ``reference``: (scheme, its rows and checks), drawn dashed on
+    the same levels."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -445,11 +466,20 @@ def timestep_figure(rows, checks, path, transport="upwind"):
     import matplotlib.ticker
 
     runs = _phi0_063_runs(rows, checks)
+    levels = sorted({r["h"] for r in runs}, reverse=True)
+    # with a reference the lines differ by their dilatancy step alone (a scheme without one is the implicit)
+    step = f", {transport.partition('-')[2] or 'implicit'} step" if reference else ""
+    lines = [(k, h, [r for r in runs if r["h"] == h], "o-", f"h = {h:g} d{step}") for k, h in enumerate(levels)]
+    if reference:
+        name, ref_rows, ref_checks = reference
+        ref = _phi0_063_runs(ref_rows, ref_checks)
+        lines += [(k, h, [r for r in ref if r["h"] == h], "s--",
+                   f"h = {h:g} d, {name.partition('-')[2] or 'implicit'} step") for k, h in enumerate(levels)]
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.6))
-    for k, h in enumerate(sorted({r["h"] for r in runs}, reverse=True)):
-        rs = sorted((r for r in runs if r["h"] == h), key=lambda r: r["dt"])
+    for k, h, rs, fmt, label in lines:
+        rs = sorted(rs, key=lambda r: r["dt"])
         dt = [r["dt"] for r in rs]
-        style = {"color": f"C{k}", "capsize": 3, "fmt": "o-", "label": f"h = {h:g} d"}
+        style = {"color": f"C{k}", "capsize": 3, "fmt": fmt, "label": label, "mfc": "white" if fmt[0] == "s" else None}
         ax[0].errorbar(dt, [r["sigma_F"] for r in rs], yerr=[r.get("sigma_F_se") or 0.0 for r in rs], **style)
         dl = [(r["dt"], r["delta_L_d"], r.get("delta_L_d_se") or 0.0) for r in rs if r["delta_L_d"]]
         if dl:
@@ -469,7 +499,7 @@ def timestep_figure(rows, checks, path, transport="upwind"):
     ax[1].set_title(r"(b) their spacing (± its error)")
     ax[2].set_title("(c) the mean force and the loaded band's peak")
     ax[1].set_ylim(bottom=0.0)
-    fig.suptitle(f"FEM plow, over-nonlocal strength (ℓ = {ELL:g} d, m = {M:g}), {transport} φ transport, φ0 = 0.63: "
+    fig.suptitle(f"FEM plow, over-nonlocal strength (ℓ = {ELL:g} d, m = {M:g}), {scheme_label(transport)}, φ0 = 0.63: "
                  "the time step and the mesh (second half of 6 d)")
     fig.tight_layout()
     fig.savefig(path, dpi=150, format="png")
@@ -507,7 +537,8 @@ def main(argv=None):
                    f"{QUICK['steps']} steps, run here")
     p.add_argument("--replot", action="store_true", help="table and figure again from the stored json")
     p.add_argument("--transport", choices=sorted(RUNS), default="upwind",
-                   help="the φ transport of the runs (fem.transport; default upwind)")
+                   help="the scheme of the runs: the φ transport (fem.transport; default upwind), with "
+                        "'-exponential' the exponential dilatancy step (fem.dilatancy_step)")
     p.add_argument("--dt-per-h", type=float, default=DT_PER_H, metavar="C",
                    help=f"the runs made with Δt = C h (default {DT_PER_H:g}; per transport: "
                    + "; ".join(f"{t}: {', '.join(f'{c:g}' for c in RUNS[t])}" for t in sorted(RUNS)) + ")")
@@ -536,22 +567,31 @@ def main(argv=None):
                 raise InputError(f"run at φ0 = {failed[0]['phi0']} failed: {failed[0]['error']}")
             rows = [measures(r) for r in runs]
             checks = [] if a.quick or a.dt_per_h != DT_PER_H else [measures(r) for r in check_runs(a.transport)]
+            base = REFERENCE.get(a.transport)
+            reference = None if a.quick or base is None or not checks else {
+                "transport": base, "rows": [measures(r) for r in stored_runs(base) if r["h"] in {c["h"] for c in checks}],
+                "checks": [measures(r) for r in check_runs(base) if r["h"] in {c["h"] for c in checks}]}
             doc = {"meta": {"mode": "quick" if a.quick else "full", "transport": a.transport,
                             "command": "python validation/fem_overnonlocal_transition.py" + (" --quick" if a.quick else "")
                             + ("" if a.transport == "upwind" else f" --transport {a.transport}") + dt_tag,
                             "filter_length": ELL, "filter_weight": M, "distance_d": DISTANCE, "dt_per_h": a.dt_per_h,
                             "wall_s": time.perf_counter() - t0, "started_utc": started},
-                   "rows": rows, "checks": checks}
+                   "rows": rows, "checks": checks, **({"reference": reference} if reference else {})}
     except (variant_runs.Refused, InputError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     rows = doc["rows"]
     md = markdown(rows, doc["meta"], doc.get("checks", []))
+    ref = doc.get("reference")
+    if ref:
+        md += "\n".join(["", "", f"The same levels with the {scheme_label(ref['transport'])} (implicit dilatancy step), "
+                          "for comparison:"] + timestep_markdown(ref["rows"], ref["checks"])) + "\n"
     FIG.mkdir(parents=True, exist_ok=True)
     figure(rows, out(".png.tmp"), doc["meta"].get("transport", "upwind"), doc["meta"]["dt_per_h"])
     out(".png.tmp").replace(out(".png"))
     if doc.get("checks"):
-        timestep_figure(rows, doc["checks"], out("_timestep.png.tmp"), doc["meta"].get("transport", "upwind"))
+        timestep_figure(rows, doc["checks"], out("_timestep.png.tmp"), doc["meta"].get("transport", "upwind"),
+                        (ref["transport"], ref["rows"], ref["checks"]) if ref else None)
         out("_timestep.png.tmp").replace(out("_timestep.png"))
     if not a.replot:
         out(".json.tmp").write_text(json.dumps(doc, indent=1))
