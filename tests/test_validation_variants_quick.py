@@ -123,8 +123,15 @@ def test_fem_overnonlocal_transition_refuses_a_time_step_without_runs():
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
-    assert len(errors) == 1 and "--dt-per-h 0.125" in errors[0] and "allowed: 0.25" in errors[0], proc.stderr
+    assert len(errors) == 1 and "--dt-per-h 0.125" in errors[0] and "allowed: --dt-per-h 0.25" in errors[0], proc.stderr
     assert not list(FIG.glob("fem_overnonlocal_transition_dt0*"))
+    # one Δt on every level: --time-step, refused likewise where no study holds it, the allowed ones named
+    proc = subprocess.run([sys.executable, "validation/fem_overnonlocal_transition.py", "--transport", "muscl",
+                           "--time-step", "0.001"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    errors = [ln for ln in proc.stderr.splitlines() if "error:" in ln]
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert len(errors) == 1 and "--time-step 0.001" in errors[0] and "--time-step 0.0021875" in errors[0], proc.stderr
+    assert not list(FIG.glob("fem_overnonlocal_transition_muscl_dtfix0.001*"))
 
 
 def test_fem_overnonlocal_transition_checks_each_runs_time_step(tmp_path, monkeypatch):
@@ -145,7 +152,7 @@ def test_fem_overnonlocal_transition_checks_each_runs_time_step(tmp_path, monkey
     assert [r["h"] for r in taken] == [0.07]
     with pytest.raises(variant_runs.Refused, match=r"h = 0.05 d at Δt = 0.004375 d/v, this study needs 0.003125"):
         fot._study_rows("fixed", want, 0.0625, 0.05)
-    assert fot._study_rows("fixed", want, {"dt_d": 0.004375})[1]["h"] == 0.05
+    assert fot._study_rows("fixed", want, fot.fixed(0.004375))[1]["h"] == 0.05
 
 
 def test_fem_overnonlocal_transition_keeps_the_dilatancy_steps_apart(tmp_path, monkeypatch):

@@ -15,13 +15,15 @@ speed of the front between them and the share of steps it is carried with the pl
 model's cycle for the same friction law (fem_transition.wedge_reference). Forces in ρgWd² (ρ = φ0 ρ_s), lengths
 in d. See docs/localisation.md "The over-nonlocal transition on two levels" and "The φ transport's own diffusion".
 
-    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot] [--transport muscl | muscl-exponential] [--dt-per-h C]
+    nice python validation/fem_overnonlocal_transition.py [--quick] [--replot] [--transport muscl | muscl-exponential]
+        [--dt-per-h C | --time-step DT]
 
 Writes docs/figures/fem_overnonlocal_transition.{json,md,png} (--quick: ..._quick.*, two φ0 on h = 0.14 d,
 16 steps, run here rather than taken from the studies; --transport muscl: ..._muscl.*, the runs made with the
 second-order φ transport, fem.transport = "muscl", on up to four levels, with the observed orders at the φ0 run
 on three or more; --dt-per-h 0.125 or 0.0625: ..._dt0.125.* or ..._dt0.0625.*, the runs made with Δt = h/8 or h/16
-instead of h/4; --transport muscl-exponential: ..._muscl-exponential.*, the runs made with the exponential dilatancy
+instead of h/4; --transport muscl --time-step 0.0021875: ..._dtfix0.0021875.*, the runs made with one Δt = 0.0021875 d/v
+on every level (the dilatancy's implicit factor K φ0 γ̇ Δt ≤ 0.08 in the band); --transport muscl-exponential: ..._muscl-exponential.*, the runs made with the exponential dilatancy
 step, fem.dilatancy_step = "exponential", whose time-step figure draws the implicit step's runs on the same levels
 dashed). Changes between levels are weighed by Welch's t on the runs' load–release cycles, and ΔL carries
 the error of the mean spacing between events, because a 3 d window holds only two to seven events. At Δt = h/4 the
@@ -55,6 +57,17 @@ DISTANCE, DT_PER_H = 6.0, 0.25
 PLATE = {"plate.depth": 0.004096, "plate.speed": 0.009}  # 16 grains deep, the paper's Froude number
 LAW = {"fem.tolerance": 5e-4, "fem.anderson": 5, "fem.max_iterations": 20000, "fem.filter_weight": M,
        "fem.filter_dilatancy": "local"}
+
+
+def fixed(dt_d):
+    """A time step held at ``dt_d`` d/v on every level: a key of ``RUNS`` and a time of ``CHECKS`` beside Δt/h.
+
+    >>> fixed(0.0021875)
+    ('dt_d', 0.0021875)
+    """
+    return ("dt_d", float(dt_d))
+
+
 # the studies that hold the runs, per φ transport (fem.transport), time step (Δt/h) and mesh level h/d (each run:
 # its φ0 in the study)
 RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.05-h0.07"],
@@ -73,11 +86,16 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                   0.0625: {0.1: ["onl-m2-local-l0.05-muscl-dt0.0625-h0.1"],
                            0.07: ["onl-m2-local-l0.05-muscl-dtfix0.004375-h0.07"],
                            0.05: ["onl-m2-local-l0.05-muscl-dt0.0625"],
-                           0.035: ["onl-m2-local-l0.05-muscl-dt0.0625-h0.035"]}},
+                           0.035: ["onl-m2-local-l0.05-muscl-dt0.0625-h0.035"]},
+                  # one small Δt on every level (K φ0 γ̇ Δt ≤ 0.08 in the band): the transition without the time
+                  # step's error
+                  fixed(0.0021875): {0.07: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0",
+                                            "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07"],
+                                     0.05: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05"]}},
         # the exponential dilatancy step (fem.dilatancy_step): the time step's share that is the implicit rule's
         "muscl-exponential": {0.25: {0.05: ["onl-m2-local-l0.05-muscl-exp-h0.05"]}}}
 # at φ0 = 0.63: the plate speed (2 and 8 cm/s on the paper's 8 cm plate at its Froude number) and the time step
-# (Δt/h, or {"dt_d": Δt in d/v} for one Δt on every level)
+# (Δt/h, or fixed(Δt in d/v) for one Δt on every level)
 CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
                      ("v = 18 mm/s", "onl-m2-local-l0.05-v0.018", {"plate.speed": 0.018}, DT_PER_H),
                      ("Δt = h/8", "onl-m2-local-l0.05-dt0.125", {}, 0.125),
@@ -89,13 +107,13 @@ CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.spee
                     ("Δt = h/8", "onl-m2-local-l0.05-muscl-dt0.125-coarse", {}, 0.125),
                     ("Δt = h/8", "onl-m2-local-l0.05-muscl-dt0.125-h0.035", {}, 0.125),
                     # h = 0.035 d's Δt = h/8 on the coarser levels: the mesh's error at one Δt
-                    ("Δt = 0.004375 d/v", "onl-m2-local-l0.05-muscl-dtfix0.004375-h0.07", {}, {"dt_d": 0.004375}),
-                    ("Δt = 0.004375 d/v", "onl-m2-local-l0.05-muscl-dtfix0.004375-h0.05", {}, {"dt_d": 0.004375}),
+                    ("Δt = 0.004375 d/v", "onl-m2-local-l0.05-muscl-dtfix0.004375-h0.07", {}, fixed(0.004375)),
+                    ("Δt = 0.004375 d/v", "onl-m2-local-l0.05-muscl-dtfix0.004375-h0.05", {}, fixed(0.004375)),
                     ("Δt = h/16", "onl-m2-local-l0.05-muscl-dt0.0625-h0.1", {}, 0.0625),
                     ("Δt = h/16", "onl-m2-local-l0.05-muscl-dt0.0625-h0.035", {}, 0.0625),
                     # h = 0.035 d's Δt = h/16 on the coarser levels
-                    ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07", {}, {"dt_d": 0.0021875}),
-                    ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05", {}, {"dt_d": 0.0021875})],
+                    ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07", {}, fixed(0.0021875)),
+                    ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05", {}, fixed(0.0021875))],
           "muscl-exponential": [("Δt = h/8", "onl-m2-local-l0.05-muscl-exp-dt0.125-h0.05", {}, 0.125)]}
 # the schemes' settings beyond LAW; a scheme named base-variant is drawn against its base's runs (REFERENCE)
 SCHEMES = {"upwind": {}, "muscl": {"fem.transport": "muscl"},
@@ -132,12 +150,26 @@ def _want(transport="upwind", **changes):
 
 
 def _time_step_of(time, h):
-    """The time step Δt/(d/v) on level ``h`` of ``time``: Δt/h, or {"dt_d": Δt} for one Δt on every level.
+    """The time step Δt/(d/v) on level ``h`` of ``time``: Δt/h, or fixed(Δt) for one Δt on every level.
 
-    >>> _time_step_of(0.0625, 0.07), _time_step_of({"dt_d": 0.004375}, 0.05)
+    >>> _time_step_of(0.0625, 0.07), _time_step_of(fixed(0.004375), 0.05)
     (0.004375, 0.004375)
     """
-    return time["dt_d"] if isinstance(time, dict) else time * h
+    return time[1] if isinstance(time, tuple) else time * h
+
+
+def time_label(time):
+    """The time step of ``time`` in words, for titles.
+
+    >>> time_label(0.25), time_label(fixed(0.0021875))
+    ('Δt = 0.25 h', 'Δt = 0.0021875 d/v')
+    """
+    return f"Δt = {time[1]:g} d/v" if isinstance(time, tuple) else f"Δt = {time:g} h"
+
+
+def _meta_time(meta):
+    """The time step a study's meta was run with (``time_label``'s argument)."""
+    return fixed(meta["time_step_d"]) if meta.get("time_step_d") else meta.get("dt_per_h", DT_PER_H)
 
 
 def _study_rows(tag, want, time, h=None):
@@ -159,11 +191,11 @@ def _study_rows(tag, want, time, h=None):
     return [{**r, "reused_from": f"{path.name} ({doc['meta']['command']})"} for r in rows]
 
 
-def stored_runs(transport="upwind", dt_per_h=DT_PER_H):
-    """Every complete run of ``RUNS[transport][dt_per_h]``, checked against this study's law, plate, drag and
-    time step."""
-    rows = [r for h, tags in RUNS[transport][dt_per_h].items() for tag in tags
-            for r in _study_rows(tag, _want(transport), dt_per_h, h)]
+def stored_runs(transport="upwind", time=DT_PER_H):
+    """Every complete run of ``RUNS[transport][time]`` (Δt/h or fixed(Δt)), checked against this study's law,
+    plate, drag and time step."""
+    rows = [r for h, tags in RUNS[transport][time].items() for tag in tags
+            for r in _study_rows(tag, _want(transport), time, h)]
     return sorted(rows, key=lambda r: (-r["h"], r["phi0"]))
 
 
@@ -173,8 +205,8 @@ def check_runs(transport="upwind"):
             for r in _study_rows(tag, _want(transport, **changes), c)]
 
 
-def quick_runs(transport="upwind", dt_per_h=DT_PER_H):
-    return [one("paper-bulk", p, QUICK["h"], "filtered", ELL, DISTANCE, dt_per_h * QUICK["h"], QUICK["steps"], 4,
+def quick_runs(transport="upwind", time=DT_PER_H):
+    return [one("paper-bulk", p, QUICK["h"], "filtered", ELL, DISTANCE, _time_step_of(time, QUICK["h"]), QUICK["steps"], 4,
                 "fixed", {**PLATE, **_law(transport)}) for p in QUICK["phi0"]]
 
 
@@ -249,7 +281,7 @@ def _z(a, b, key):
 def markdown(rows, meta, checks=()):
     L = [f"The over-nonlocal transition ({meta['mode']} mode, `{meta['command']}`): the paper's law on the 16-grain "
          f"plate, μ_eff of {M:g} φ̄ − {M - 1:g} φ with ℓ = {ELL:g} d, tan ψ on φ, "
-         f"{scheme_label(meta.get('transport', 'upwind'))}, fixed top, Δt = {meta.get('dt_per_h', DT_PER_H):g} h, "
+         f"{scheme_label(meta.get('transport', 'upwind'))}, fixed top, {time_label(_meta_time(meta))}, "
          f"{DISTANCE:g} d; measured over x ≥ {WINDOW:g} of the drag. σ_F ± its batch-means error (each half of the "
          "window); ΔL ± its error (the spacings' s/√m, csplow.analysis) with the spacings of the crossings; the band "
          "width w ± its batch-means error; η̃: the resolved front at half depth (stationary share, "
@@ -391,7 +423,7 @@ def level_pairs(rows):
     return pairs
 
 
-def figure(rows, path, transport="upwind", dt_per_h=DT_PER_H):
+def figure(rows, path, transport="upwind", time=DT_PER_H):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -448,7 +480,7 @@ def figure(rows, path, transport="upwind", dt_per_h=DT_PER_H):
     dense = max(rows, key=lambda r: (r["phi0"], -r["h"]))
     trajectory(ax[1, 1], dense)
     fig.suptitle(f"FEM plow, paper's law on the 16-grain plate, over-nonlocal strength (ℓ = {ELL:g} d, m = {M:g}, "
-                 f"local dilatancy, {scheme_label(transport)}, Δt = {dt_per_h:g} h):\nthe transition on {len(levels)} "
+                 f"local dilatancy, {scheme_label(transport)}, {time_label(time)}):\nthe transition on {len(levels)} "
                  "levels")
     fig.tight_layout()
     fig.savefig(path, dpi=150, format="png")
@@ -541,15 +573,26 @@ def main(argv=None):
                         "'-exponential' the exponential dilatancy step (fem.dilatancy_step)")
     p.add_argument("--dt-per-h", type=float, default=DT_PER_H, metavar="C",
                    help=f"the runs made with Δt = C h (default {DT_PER_H:g}; per transport: "
-                   + "; ".join(f"{t}: {', '.join(f'{c:g}' for c in RUNS[t])}" for t in sorted(RUNS)) + ")")
+                   + "; ".join(f"{t}: {', '.join(f'{c:g}' for c in RUNS[t] if not isinstance(c, tuple))}"
+                               for t in sorted(RUNS)) + ")")
+    p.add_argument("--time-step", type=float, default=None, metavar="DT",
+                   help="the runs made with one Δt = DT d/v on every level, instead of Δt = C h (per transport: "
+                   + "; ".join(f"{t}: {', '.join(f'{c[1]:g}' for c in RUNS[t] if isinstance(c, tuple))}"
+                               for t in sorted(RUNS) if any(isinstance(c, tuple) for c in RUNS[t])) + ")")
     a = p.parse_args(argv)
-    if a.dt_per_h not in RUNS[a.transport]:
-        print(f"error: --dt-per-h {a.dt_per_h:g}: no runs of the {a.transport} transport at Δt = {a.dt_per_h:g} h; "
-              f"allowed: {', '.join(f'{c:g}' for c in RUNS[a.transport])}", file=sys.stderr)
+    time_ = a.dt_per_h if a.time_step is None else fixed(a.time_step)
+    if time_ not in RUNS[a.transport]:
+        option = f"--dt-per-h {a.dt_per_h:g}" if a.time_step is None else f"--time-step {a.time_step:g}"
+        allowed = ", ".join(f"--time-step {c[1]:g}" if isinstance(c, tuple) else f"--dt-per-h {c:g}"
+                            for c in RUNS[a.transport])
+        print(f"error: {option}: no runs of the {a.transport} transport at {time_label(time_)}; allowed: {allowed}",
+              file=sys.stderr)
         return 2
-    dt_tag = "" if a.dt_per_h == DT_PER_H else f" --dt-per-h {a.dt_per_h:g}"
+    dt_tag = ("" if a.dt_per_h == DT_PER_H else f" --dt-per-h {a.dt_per_h:g}") if a.time_step is None \
+        else f" --time-step {a.time_step:g}"
     stem = FIG / ("fem_overnonlocal_transition" + ("" if a.transport == "upwind" else f"_{a.transport}")
-                  + ("" if a.dt_per_h == DT_PER_H else f"_dt{a.dt_per_h:g}") + ("_quick" if a.quick else ""))
+                  + dt_tag.replace(" --dt-per-h ", "_dt").replace(" --time-step ", "_dtfix")
+                  + ("_quick" if a.quick else ""))
 
     def out(ext):  # the stem's name holds Δt's decimal point, which Path.with_suffix would take for a suffix
         return stem.with_name(stem.name + ext)
@@ -561,12 +604,12 @@ def main(argv=None):
                 raise variant_runs.Refused(f"--replot: {stem.name}.json is missing; run the study first")
             doc = json.loads(out(".json").read_text())
         else:
-            runs = quick_runs(a.transport, a.dt_per_h) if a.quick else stored_runs(a.transport, a.dt_per_h)
+            runs = quick_runs(a.transport, time_) if a.quick else stored_runs(a.transport, time_)
             failed = [r for r in runs if r.get("error")]
             if failed:
                 raise InputError(f"run at φ0 = {failed[0]['phi0']} failed: {failed[0]['error']}")
             rows = [measures(r) for r in runs]
-            checks = [] if a.quick or a.dt_per_h != DT_PER_H else [measures(r) for r in check_runs(a.transport)]
+            checks = [] if a.quick or time_ != DT_PER_H else [measures(r) for r in check_runs(a.transport)]
             base = REFERENCE.get(a.transport)
             reference = None if a.quick or base is None or not checks else {
                 "transport": base, "rows": [measures(r) for r in stored_runs(base) if r["h"] in {c["h"] for c in checks}],
@@ -574,7 +617,8 @@ def main(argv=None):
             doc = {"meta": {"mode": "quick" if a.quick else "full", "transport": a.transport,
                             "command": "python validation/fem_overnonlocal_transition.py" + (" --quick" if a.quick else "")
                             + ("" if a.transport == "upwind" else f" --transport {a.transport}") + dt_tag,
-                            "filter_length": ELL, "filter_weight": M, "distance_d": DISTANCE, "dt_per_h": a.dt_per_h,
+                            "filter_length": ELL, "filter_weight": M, "distance_d": DISTANCE, "dt_per_h": None if a.time_step is not None else a.dt_per_h,
+                            "time_step_d": a.time_step,
                             "wall_s": time.perf_counter() - t0, "started_utc": started},
                    "rows": rows, "checks": checks, **({"reference": reference} if reference else {})}
     except (variant_runs.Refused, InputError) as exc:
@@ -587,7 +631,7 @@ def main(argv=None):
         md += "\n".join(["", "", f"The same levels with the {scheme_label(ref['transport'])} (implicit dilatancy step), "
                           "for comparison:"] + timestep_markdown(ref["rows"], ref["checks"])) + "\n"
     FIG.mkdir(parents=True, exist_ok=True)
-    figure(rows, out(".png.tmp"), doc["meta"].get("transport", "upwind"), doc["meta"]["dt_per_h"])
+    figure(rows, out(".png.tmp"), doc["meta"].get("transport", "upwind"), _meta_time(doc["meta"]))
     out(".png.tmp").replace(out(".png"))
     if doc.get("checks"):
         timestep_figure(rows, doc["checks"], out("_timestep.png.tmp"), doc["meta"].get("transport", "upwind"),
