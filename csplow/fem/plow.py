@@ -24,6 +24,7 @@ from csplow.scene import same_run_scene
 
 from . import alg2
 from .alg2 import ALG2
+from .coupling import midpoint_corrector, predictor_dt
 from .fluidity import Fluidity, FluidityDG
 from .law import Law
 from .problem import PlowProblem
@@ -166,6 +167,10 @@ def _settings(scene):
     if f.transport == "muscl" and f.top != "fixed":
         raise InputError("fem.transport = 'muscl' needs fem.top = 'fixed' (the moving top's transport on the "
                          "moved mesh is upwind only); allowed with 'moving': 'upwind'")
+    if f.coupling == "midpoint" and (f.top != "fixed" or f.inertia > 0):
+        raise InputError("fem.coupling = 'midpoint' needs fem.top = 'fixed' and fem.inertia = 0 (its corrector solves "
+                         "on the step's mesh, and the lagged acceleration would count the half step as a whole one); "
+                         f"got top = '{f.top}', inertia = {f.inertia:g}; allowed otherwise: 'staggered'")
     if f.transport == "muscl" and f.cfl > 0.5:
         raise InputError(f"fem.cfl = {f.cfl:g} with fem.transport = 'muscl': its limited reconstruction stays "
                          "bounded only up to 0.5; allowed: 0 < fem.cfl <= 0.5")
@@ -361,7 +366,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
             if n != n_ck:  # (n == n_ck: resumed, step n solved and recorded, its transport next)
                 # the flow for the current packing (n = 0: the initial state at x = 0)
                 phi_mu, phi_psi = filt(phi)
-                state, info = solver.solve(phi, state, dt=dt, phi_law=phi_mu, phi_dilatancy=phi_psi)
+                state, info = solver.solve(phi, state, dt=predictor_dt(dt, f.coupling), phi_law=phi_mu,
+                                           phi_dilatancy=phi_psi)
                 iters.append(info["iterations"])
                 t_solve += info["t_solve"]
                 t_point += info["t_pointwise"]
@@ -388,6 +394,23 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                     next_ck = n * dt + f.checkpoint_every
             if n == nsteps:
                 break
+            if f.coupling == "midpoint":
+                # the flow at the half step (csplow.fem.coupling); the record above stays the predictor's
+                def corrector_flow(phi_half, phi_start, warm=state):  # warm-started from the predictor
+                    return solver.solve(phi_half, warm, dt=0.5 * dt, phi_law=filt(phi_half)[0],
+                                        phi_dilatancy=filt(phi_start)[1])
+
+                def half_step(phi_, u_, dt_):
+                    return tr.advance(phi_, D.face_fluxes(u_), dt_, mat.phi0, f.cfl)[0]
+
+                state, info_c = midpoint_corrector(phi, state["u"], corrector_flow, half_step,
+                                                   lambda u_: tr.divergence(D.face_fluxes(u_)), dt)
+                iters[-1] += info_c["iterations"]
+                t_solve += info_c["t_solve"]
+                t_point += info_c["t_pointwise"]
+                n_fluidity += info_c["fluidity_newton"]
+                if not info_c["converged"] or not np.all(np.isfinite(state["u"])):
+                    raise _unconverged(n, (n + 0.5) * dt * d, info_c, f, solver.stall_window)
             t0 = time.perf_counter()
             Fl = D.face_fluxes(state["u"])
             if moving:

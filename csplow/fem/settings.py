@@ -46,6 +46,12 @@ SETTINGS: dict[str, Field] = {
                             "relaxation at the step's phi and gamma_dot, the rate times (1 - e^-x)/x; its local error is "
                             "(phi - phi_eq)/phi, about 1/20, of the implicit one); both stop at phi_eq "
                             "(docs/fem.md, docs/localisation.md)", choices=("implicit", "exponential")),
+    "coupling": Field(str, "staggered", "", "how a march step couples the flow and the packing: 'staggered' (the flow "
+                      "for phi^n, then phi carried with it: first order, the flow a step behind the packing) or "
+                      "'midpoint' (a predictor at phi^n carries phi half a step, the corrector solves the flow there "
+                      "and carries phi^n the whole step: the implicit midpoint rule, second order, two solves per "
+                      "step; fixed top, no inertia); csplow.fem.coupling, docs/localisation.md",
+                      choices=("staggered", "midpoint")),
     "inertia": Field(float, 0.0, "", "factor on the bed's inertia rho Du/Dt (rho = phi rho_s; in the plow's units "
                      "Fr^2 phi Du/Dt, Fr^2 = v^2/(g d)): 0 = quasi-static (the default), 1 = the physical inertia, "
                      "> 1 exaggerates it (a probe of what renewal would need, docs/localisation.md); backward Euler "

@@ -73,6 +73,14 @@ class Transport:
         out += np.bincount(r, weights=np.maximum(-F[self.interior], 0.0), minlength=nel)
         return out
 
+    def divergence(self, F: np.ndarray) -> np.ndarray:
+        """div u per element from its facet fluxes: the net outflow over the area (the discrete divergence
+        constraint makes it the element's mean dilatancy rate g_K)."""
+        nel = self.area.size
+        net = np.bincount(self.left, weights=F, minlength=nel)
+        net -= np.bincount(self.right[self.interior], weights=F[self.interior], minlength=nel)
+        return net / self.area
+
     def max_dt(self, F: np.ndarray, cfl: float) -> float:
         rate = self.outflow_rate(F) / self.area
         m = rate.max()

@@ -63,6 +63,25 @@ def test_muscl_transport_in_the_plow_conserves_mass(short_run):
     assert np.all(np.abs(r.F_x / r_up.F_x - 1.0) < 0.02)
 
 
+def test_midpoint_coupling_in_the_plow(short_run):
+    """The midpoint coupling (csplow.fem.coupling) in the plow: the solid balance closes to round-off with its half
+    step's transport left out of the accounts, and each step counts both solves' iterations (more than the
+    staggered step's). Its first solve is the staggered one's but for the dilatancy made implicit over Δt/2 instead
+    of Δt (forces within 0.1 %; 3·10⁻⁴ measured). After it, the midpoint step moves the force the way refining Δt
+    moves the staggered step's, and at least as far as halving Δt does (at x = 0.08, 0.16, 0.24 d: staggered 2.885,
+    2.839, 2.807 at Δt = 0.08 d/v, 2.844, 2.763, 2.710 at 0.04; midpoint at 0.08: 2.760, 2.722, 2.652 ρgWd²). No
+    limit is asserted: this is the local law, whose band is the mesh's and whose force has no converged limit in Δt
+    at h = 0.1 d (it falls by 3 % per halving down to Δt = 0.01 d/v)."""
+    sc, r_st, _ = short_run
+    r = run(sc.with_values({"fem.coupling": "midpoint"}), out_dir=None)
+    half = run(sc.with_values({"fem.time_step": 0.5 * sc.fem.time_step, "fem.max_steps": 6}), out_dir=None)
+    assert r.extra["solid_mass_balance_defect"] < 1e-12
+    assert sum(r.extra["iterations_per_step"][:-1]) > sum(r_st.extra["iterations_per_step"][:-1])
+    assert abs(r.F_x[0] / r_st.F_x[0] - 1.0) < 1e-3
+    assert np.all(half.F_x[2::2] < r_st.F_x[1:]), (half.F_x[2::2], r_st.F_x[1:])
+    assert np.all(r.F_x[1:] <= half.F_x[2::2]), (r.F_x[1:], half.F_x[2::2])
+
+
 def test_bad_setting_is_input_error():
     sc = load_scene("paper-bulk").with_values({"model": "fem"})
     with pytest.raises(InputError, match="fem.mesh_h"):
@@ -82,6 +101,12 @@ def test_bad_setting_is_input_error():
         run(sc.with_values({"fem.filter_dilatancy": "local"}), out_dir=None)
     with pytest.raises(InputError, match="fem.transport = 'muscl' needs fem.top = 'fixed'"):
         run(sc.with_values({"fem.transport": "muscl", "fem.top": "moving"}), out_dir=None)
+    with pytest.raises(InputError, match="fem.coupling = 'midpoint' needs fem.top = 'fixed' and fem.inertia = 0"):
+        run(sc.with_values({"fem.coupling": "midpoint", "fem.top": "moving"}), out_dir=None)
+    with pytest.raises(InputError, match="got top = 'fixed', inertia = 1"):
+        run(sc.with_values({"fem.coupling": "midpoint", "fem.inertia": 1.0}), out_dir=None)
+    with pytest.raises(InputError, match="fem.coupling"):
+        sc.with_values({"fem.coupling": "trapezoidal"})
     with pytest.raises(InputError, match="fem.cfl = 0.9 with fem.transport = 'muscl'"):
         run(sc.with_values({"fem.transport": "muscl", "fem.cfl": 0.9}), out_dir=None)
 

@@ -72,3 +72,17 @@ def test_cfl_substeps():
     dtmax = tr.max_dt(F, 0.5)
     _, _, _, n = tr.advance(np.full(m.t.shape[1], 0.6), F, 5 * dtmax, 0.6, cfl=0.5)
     assert n == 5
+
+
+def test_divergence_from_the_facet_fluxes_is_the_fields():
+    """Transport.divergence: the net outflow per unit area of each element, from its facet fluxes, is div u
+    of a linear field u = (a x, b z + c x) exactly (a + b, to round-off), and sums over the mesh to the boundary's
+    net outflow (Gauss)."""
+    a, b, c = 0.7, -0.2, 0.3
+    m = rectangle_mesh(12, 9)
+    D = Discretisation(m)
+    F = D.face_fluxes(D.velocity_dofs(lambda x: np.array([a * x[0], b * x[1] + c * x[0]])))
+    tr = Transport(m)
+    div = tr.divergence(F)
+    assert np.allclose(div, a + b, rtol=0, atol=1e-12)
+    assert abs(np.sum(div * tr.area) - F[~tr.interior].sum()) < 1e-12
