@@ -62,8 +62,9 @@ def same_record(ra, rb):
             and ra.extra["iterations_per_step"] == rb.extra["iterations_per_step"])
 
 
-@pytest.mark.parametrize("values", [{}, {"fem.rheology": "nonlocal"}, {"fem.top": "moving"}],
-                         ids=["local-fixed", "nonlocal", "moving-top"])
+@pytest.mark.parametrize("values", [{}, {"fem.rheology": "nonlocal"}, {"fem.top": "moving"},
+                                    {"fem.coupling": "midpoint", "fem.transport": "muscl"}],
+                         ids=["local-fixed", "nonlocal", "moving-top", "midpoint"])
 def test_a_killed_run_resumes_to_the_uninterrupted_record_bit_for_bit(tmp_path, values):
     sc = scene(**values)
     whole = Record()
