@@ -90,6 +90,7 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                   # one small Δt on every level (K φ0 γ̇ Δt ≤ 0.08 in the band): the transition without the time
                   # step's error
                   fixed(0.0021875): {0.07: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0",
+                                            "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0b",
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07"],
                                      0.05: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05"]}},
         # the exponential dilatancy step (fem.dilatancy_step): the time step's share that is the implicit rule's
