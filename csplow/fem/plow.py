@@ -355,6 +355,17 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                                  "refactorisations": n_refactor}
         _write_checkpoint(ck_path, arrays, info_ck)
 
+    def tally(info_, state_, n, x):
+        """A solve's cost into step n's (both solves of a midpoint step count); a solve that did not converge, at
+        plate travel x (d), stops the run with its cause."""
+        nonlocal t_solve, t_point, n_fluidity
+        iters[-1] += info_["iterations"]
+        t_solve += info_["t_solve"]
+        t_point += info_["t_pointwise"]
+        n_fluidity += info_["fluidity_newton"]
+        if not info_["converged"] or not np.all(np.isfinite(state_["u"])):
+            raise _unconverged(n, x * d, info_, f, solver.stall_window)
+
     bar = None
     if progress:
         from tqdm import tqdm
@@ -368,12 +379,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                 phi_mu, phi_psi = filt(phi)
                 state, info = solver.solve(phi, state, dt=predictor_dt(dt, f.coupling), phi_law=phi_mu,
                                            phi_dilatancy=phi_psi)
-                iters.append(info["iterations"])
-                t_solve += info["t_solve"]
-                t_point += info["t_pointwise"]
-                n_fluidity += info["fluidity_newton"]
-                if not info["converged"] or not np.all(np.isfinite(state["u"])):
-                    raise _unconverged(n, n * dt * d, info, f, solver.stall_window)
+                iters.append(0)
+                tally(info, state, n, n * dt)
                 t_n = n * dt
                 theta, x_half, speed = band_geometry(prob, state["u"], f.band_threshold)
                 T.append(t_n)
@@ -405,12 +412,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
 
                 state, info_c = midpoint_corrector(phi, state["u"], corrector_flow, half_step,
                                                    lambda u_: tr.divergence(D.face_fluxes(u_)), dt)
-                iters[-1] += info_c["iterations"]
-                t_solve += info_c["t_solve"]
-                t_point += info_c["t_pointwise"]
-                n_fluidity += info_c["fluidity_newton"]
-                if not info_c["converged"] or not np.all(np.isfinite(state["u"])):
-                    raise _unconverged(n, (n + 0.5) * dt * d, info_c, f, solver.stall_window)
+                tally(info_c, state, n, (n + 0.5) * dt)
             t0 = time.perf_counter()
             Fl = D.face_fluxes(state["u"])
             if moving:
