@@ -299,3 +299,14 @@ def test_dem_dilatancy_refuses_a_file_that_is_not_a_calibration():
     refused_with("validation/dem_dilatancy.py", "--calibration", str(FIG / "dem_band_cycle.json"),
                  words="not a shear-cell calibration")
     assert [p.stat().st_mtime for p in sorted(FIG.glob("dem_dilatancy.*"))] == stamps
+
+
+def test_fem_filter_resolution_quick_measures_a_second_order_length_error():
+    """The discrete filter's applied length is longer than ℓ (its P0 → P1 → P0 transfers smooth) and its
+    amplitude error falls at order 2 between the quick mode's two levels (measured 2.02 and 2.06)."""
+    start = time.time()
+    run_script("validation/fem_filter_resolution.py", "--quick")
+    doc = fresh_json(FIG / "fem_filter_resolution_quick.json", start)
+    for name, mode in doc["modes"].items():
+        assert all(r["applied_over_ell"] > 1.0 for r in mode["rows"]), name
+        assert all(abs(o - 2.0) < 0.2 for o in mode["orders"]), (name, mode["orders"])

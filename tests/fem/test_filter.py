@@ -10,13 +10,20 @@ Two exact properties are checked:
   one (m > 1) damps it further, and reverses it (negative amplitude) for m > 1 + 1/(ℓk)²: a narrow
   band's own dilation then strengthens it. Tolerance 1 % of the unit amplitude, the P1/P0
   discretisation error on h = λ/64.
+
+And its discretisation error: on the plow's criss-cross mesh the filtered amplitude of a Neumann mode at
+the over-nonlocal band's own scale (ℓk = 1, where m = 2 turns a mode's softening into strengthening)
+converges to the symbol at second order, so the length the discrete filter applies is ℓ(1 + c h²/ℓ²).
+The errors are measured on exact cell averages of the mode (the data the transport's P0 packing holds).
 """
 
 import numpy as np
 import pytest
 from skfem import MeshTri
 
+from csplow.fem.mesh import rectangle_mesh
 from csplow.fem.plow import HelmholtzFilter
+from skfem.quadrature import get_quadrature
 
 L = 1.0
 
@@ -61,3 +68,40 @@ def test_filter_damps_a_neumann_mode_by_its_symbol(m):
     # a band's own dilation counts against it: the short-wave response drops below the plain filter's
     assert amp <= 1.0 / (1.0 + (ell * k) ** 2) + 1e-12
     assert (amp < 0) == (m > 1.0 + 1.0 / (ell * k) ** 2)
+
+
+def cell_averages(mesh, f, order=10):
+    """Exact (degree-``order`` Gauss) cell averages of f(x, z) on each triangle."""
+    X, W = get_quadrature(mesh.refdom, order)
+    lam = np.vstack([1.0 - X[0] - X[1], X[0], X[1]])
+    x, z = (np.einsum("in,ie->ne", lam, mesh.p[c][mesh.t]) for c in (0, 1))
+    return (f(x, z) * W[:, None]).sum(0) / W.sum()
+
+
+@pytest.mark.parametrize("kx, kz", [(20.0, 0.0), (20.0, 20.0)])
+def test_filter_converges_to_its_symbol_at_second_order(kx, kz):
+    """ℓ = 0.05 d (the over-nonlocal studies' length), modes with ℓk = 1 and √2 on a box of side π/10 (a
+    Neumann eigenmode), criss-cross meshes h = 0.039, 0.020, 0.0098 (ℓ/h = 1.3, 2.5, 5.1). Measured: errors
+    of the plain filter's amplitude −0.0172, −0.0043, −0.0011 (ℓk = 1), orders 2.005 and 2.001; the length
+    it applies 3.5 %, 0.86 %, 0.21 % long. Asserted: order within 2 ± 0.1 on each pair; the error doubled
+    in the over-nonlocal packing (m = 2), as its formula says; the discrete filter smooths more than the
+    exact one (the P0 → P1 → P0 transfer adds smoothing), so its length is never short."""
+    ell, side = 0.05, np.pi / 10.0
+    k2 = kx**2 + kz**2
+    errors = []
+    for n in (8, 16, 32):
+        mesh = rectangle_mesh(n, n, 0.0, side, 0.0, side)
+        mode = cell_averages(mesh, lambda x, z: np.cos(kx * x) * np.cos(kz * z))
+        amps = []
+        for m in (1.0, 2.0):
+            friction, _ = HelmholtzFilter(mesh, ell, weight=m)(0.6 + 0.01 * mode)
+            amps.append(((friction - 0.6) * mode).sum() / (mode * mode).sum() / 0.01)
+        symbol = 1.0 / (1.0 + ell**2 * k2)
+        errors.append(amps[0] - symbol)
+        assert abs((amps[1] - (2.0 * symbol - 1.0)) - 2.0 * errors[-1]) < 1e-12
+        assert amps[0] < symbol  # the applied length exceeds ℓ
+    errors = np.abs(errors)
+    orders = np.log2(errors[:-1] / errors[1:])
+    assert np.all(np.abs(orders - 2.0) < 0.1), orders
+    # at ℓ/h = 5 the applied length is within 0.5 % of ℓ
+    assert np.sqrt((1.0 / (1.0 / (1.0 + ell**2 * k2) - errors[-1]) - 1.0) / k2) / ell - 1.0 < 0.005
