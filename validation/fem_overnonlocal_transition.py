@@ -92,7 +92,8 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                   fixed(0.0021875): {0.07: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0",
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0b",
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07"],
-                                     0.05: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05"],
+                                     0.05: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05-phi0",
+                                            "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05"],
                                      # h = 0.035 d's Δt = h/16 is this Δt
                                      0.035: ["onl-m2-local-l0.05-muscl-dt0.0625-h0.035"]}},
         # the exponential dilatancy step (fem.dilatancy_step): the time step's share that is the implicit rule's
@@ -116,7 +117,12 @@ CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.spee
                     ("Δt = h/16", "onl-m2-local-l0.05-muscl-dt0.0625-h0.035", {}, 0.0625),
                     # h = 0.035 d's Δt = h/16 on the coarser levels
                     ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07", {}, fixed(0.0021875)),
-                    ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05", {}, fixed(0.0021875))],
+                    ("Δt = 0.0021875 d/v", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05", {}, fixed(0.0021875)),
+                    # the plate speed at that Δt
+                    ("v = 4.5 mm/s", "onl-m2-local-l0.05-muscl-dtfix0.0021875-v0.0045-h0.07", {"plate.speed": 0.0045},
+                     fixed(0.0021875)),
+                    ("v = 18 mm/s", "onl-m2-local-l0.05-muscl-dtfix0.0021875-v0.018-h0.07", {"plate.speed": 0.018},
+                     fixed(0.0021875))],
           "muscl-exponential": [("Δt = h/8", "onl-m2-local-l0.05-muscl-exp-dt0.125-h0.05", {}, 0.125)]}
 # the schemes' settings beyond LAW; a scheme named base-variant is drawn against its base's runs (REFERENCE)
 SCHEMES = {"upwind": {}, "muscl": {"fem.transport": "muscl"},
@@ -202,9 +208,12 @@ def stored_runs(transport="upwind", time=DT_PER_H):
     return sorted(rows, key=lambda r: (-r["h"], r["phi0"]))
 
 
-def check_runs(transport="upwind"):
-    """The runs of ``CHECKS[transport]`` (the plate speed and the time step at φ0 = 0.63), each labelled."""
+def check_runs(transport="upwind", time=DT_PER_H):
+    """The runs of ``CHECKS[transport]`` at φ0 = 0.63, each labelled: those that vary the plate speed at the
+    study's time step ``time`` and, for the study at Δt = h/4, the time-step series (at another time step they
+    are the study's own rows)."""
     return [{**r, "check": label} for label, tag, changes, c in CHECKS[transport]
+            if (c == time and changes) or (time == DT_PER_H and not changes)
             for r in _study_rows(tag, _want(transport, **changes), c)]
 
 
@@ -318,8 +327,10 @@ def markdown(rows, meta, checks=()):
     L += timestep_markdown(rows, checks)
     L += fixed_step_markdown(rows, checks)
     if checks:
+        at = time_label(_meta_time(meta))
         L += ["", "At φ0 = 0.63, the plate speed (4.5 and 18 mm/s: 2 and 8 cm/s on the paper's plate at its Froude "
-              "number; the runs above: 9 mm/s) and the time step (the runs above: Δt = h/4), beside the run they vary:",
+              f"number; the runs above: 9 mm/s)" + (" and the time step" if _meta_time(meta) == DT_PER_H else "")
+              + f" (the runs above: {at}), beside the run they vary:",
               "", "| run | h/d | Δt/(d/v) | K φ0 γ̇ Δt | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL ± SE (spacings) | "
               "η̃ stationary | renewals |",
               "|---|---|---|---|---|---|---|---|---|"]
@@ -327,7 +338,7 @@ def markdown(rows, meta, checks=()):
         for c in checks:
             base = [r for r in rows if r["phi0"] == c["phi0"] and r["h"] == c["h"] and r not in listed]
             listed += base
-            for r, label in [(b, "reference (9 mm/s, Δt = h/4)") for b in base] + [(c, c["check"])]:
+            for r, label in [(b, f"reference (9 mm/s, {at})") for b in base] + [(c, c["check"])]:
                 L.append(f"| {label} | {r['h']:g} | {r['dt']:g} | {_f(r.get('implicit_factor_band'), '.3f')} | "
                          f"{_mean_cell(r)} | {_sigma_cell(r)} | "
                          f"{_delta_L_cell(r)} | {_f(r['stationary_fraction_resolved'], '.3f')} | {r['renewals']} |")
@@ -612,7 +623,7 @@ def main(argv=None):
             if failed:
                 raise InputError(f"run at φ0 = {failed[0]['phi0']} failed: {failed[0]['error']}")
             rows = [measures(r) for r in runs]
-            checks = [] if a.quick or time_ != DT_PER_H else [measures(r) for r in check_runs(a.transport)]
+            checks = [] if a.quick else [measures(r) for r in check_runs(a.transport, time_)]
             base = REFERENCE.get(a.transport)
             reference = None if a.quick or base is None or not checks else {
                 "transport": base, "rows": [measures(r) for r in stored_runs(base) if r["h"] in {c["h"] for c in checks}],
@@ -636,7 +647,7 @@ def main(argv=None):
     FIG.mkdir(parents=True, exist_ok=True)
     figure(rows, out(".png.tmp"), doc["meta"].get("transport", "upwind"), _meta_time(doc["meta"]))
     out(".png.tmp").replace(out(".png"))
-    if doc.get("checks"):
+    if doc.get("checks") and _meta_time(doc["meta"]) == DT_PER_H:
         timestep_figure(rows, doc["checks"], out("_timestep.png.tmp"), doc["meta"].get("transport", "upwind"),
                         (ref["transport"], ref["rows"], ref["checks"]) if ref else None)
         out("_timestep.png.tmp").replace(out("_timestep.png"))
