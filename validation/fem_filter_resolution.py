@@ -11,7 +11,7 @@ holds): the filtered amplitude R, against the symbol 1/(1 + ℓ²k²), and the l
 a mode's softening into strengthening, m/(1 + ℓ²k²) + 1 − m changing sign) and ℓk = 1.06 along the diagonal.
 Orders are those of the amplitude error between successive levels. The band-width change the filter alone would
 make, w ∝ ℓ_applied, is set beside the plow's measured one (docs/localisation.md "The filter's discretisation
-error and a fourth level").
+error").
 
     python validation/fem_filter_resolution.py [--quick] [--length 0.05] [--levels 0.07 0.05 0.035 0.025 0.0125]
 

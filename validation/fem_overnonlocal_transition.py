@@ -331,8 +331,9 @@ def markdown(rows, meta, checks=()):
     if checks:
         at = time_label(_meta_time(meta))
         L += ["", "At φ0 = 0.63, the plate speed (4.5 and 18 mm/s: 2 and 8 cm/s on the paper's plate at its Froude "
-              f"number; the runs above: 9 mm/s)" + (" and the time step" if _meta_time(meta) == DT_PER_H else "")
-              + f" (the runs above: {at}), beside the run they vary:",
+              "number; the runs above: 9 mm/s)" + (f" and the time step (the runs above: {at})"
+                                                   if _meta_time(meta) == DT_PER_H else f", at {at}")
+              + ", beside the run they vary:",
               "", "| run | h/d | Δt/(d/v) | K φ0 γ̇ Δt | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL ± SE (spacings) | "
               "η̃ stationary | renewals |",
               "|---|---|---|---|---|---|---|---|---|"]
