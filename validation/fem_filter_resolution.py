@@ -27,24 +27,16 @@ import time
 from pathlib import Path
 
 import numpy as np
-from skfem.quadrature import get_quadrature
 
 from csplow.fem.mesh import rectangle_mesh
 from csplow.fem.plow import HelmholtzFilter
+from csplow.fem.verification import cell_averages
 
 FIG = Path(__file__).resolve().parents[1] / "docs" / "figures"
 SIDE = 2.0 * np.pi / 10.0  # d: the box, a whole number of half-wavelengths of each mode below
 MODES = {"along x, ℓk = 1": (20.0, 0.0), "diagonal, ℓk = 1.06": (15.0, 15.0)}  # (k_x, k_z) in 1/d at ℓ = 0.05 d
 LEVELS = (0.07, 0.05, 0.035, 0.025, 0.0125)
 QUICK_LEVELS = (0.07, 0.05)
-
-
-def cell_averages(mesh, f, order=10):
-    """Exact (degree-``order`` Gauss) cell averages of f(x, z) on each triangle of ``mesh``."""
-    X, W = get_quadrature(mesh.refdom, order)
-    lam = np.vstack([1.0 - X[0] - X[1], X[0], X[1]])
-    x, z = (np.einsum("in,ie->ne", lam, mesh.p[c][mesh.t]) for c in (0, 1))
-    return (f(x, z) * W[:, None]).sum(0) / W.sum()
 
 
 def applied(h, ell, kx, kz, side=SIDE):

@@ -111,6 +111,24 @@ def solve_stokes_mms(n: int):
             "div_violation": cons}
 
 
+def cell_averages(mesh, f, order=10):
+    """Cell averages of f(x, z) on each triangle of ``mesh`` by Gauss quadrature of degree ``order`` (exact
+    for a polynomial f of that degree): the data a P0 field holds of a smooth one, for discretisation errors
+    measured on exact cell means.
+
+    >>> from csplow.fem.mesh import rectangle_mesh
+    >>> m = rectangle_mesh(2, 2)  # 16 triangles of equal area
+    >>> round(float(cell_averages(m, lambda x, z: x * z**2).mean()), 6)  # ∫∫ x z² = 1/6
+    0.166667
+    """
+    from skfem.quadrature import get_quadrature
+
+    X, W = get_quadrature(mesh.refdom, order)
+    lam = np.vstack([1.0 - X[0] - X[1], X[0], X[1]])
+    x, z = (np.einsum("in,ie->ne", lam, mesh.p[c][mesh.t]) for c in (0, 1))
+    return (f(x, z) * W[:, None]).sum(0) / W.sum()
+
+
 def observed_orders(hs, errs):
     hs, errs = np.asarray(hs), np.asarray(errs)
     return np.log(errs[1:] / errs[:-1]) / np.log(hs[1:] / hs[:-1])

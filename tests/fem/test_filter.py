@@ -23,7 +23,7 @@ from skfem import MeshTri
 
 from csplow.fem.mesh import rectangle_mesh
 from csplow.fem.plow import HelmholtzFilter
-from skfem.quadrature import get_quadrature
+from csplow.fem.verification import cell_averages
 
 L = 1.0
 
@@ -68,14 +68,6 @@ def test_filter_damps_a_neumann_mode_by_its_symbol(m):
     # a band's own dilation counts against it: the short-wave response drops below the plain filter's
     assert amp <= 1.0 / (1.0 + (ell * k) ** 2) + 1e-12
     assert (amp < 0) == (m > 1.0 + 1.0 / (ell * k) ** 2)
-
-
-def cell_averages(mesh, f, order=10):
-    """Exact (degree-``order`` Gauss) cell averages of f(x, z) on each triangle."""
-    X, W = get_quadrature(mesh.refdom, order)
-    lam = np.vstack([1.0 - X[0] - X[1], X[0], X[1]])
-    x, z = (np.einsum("in,ie->ne", lam, mesh.p[c][mesh.t]) for c in (0, 1))
-    return (f(x, z) * W[:, None]).sum(0) / W.sum()
 
 
 @pytest.mark.parametrize("kx, kz", [(20.0, 0.0), (20.0, 20.0)])
