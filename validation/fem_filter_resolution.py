@@ -30,9 +30,10 @@ import numpy as np
 
 from csplow.fem.mesh import rectangle_mesh
 from csplow.fem.plow import HelmholtzFilter
-from csplow.fem.verification import cell_averages
+from csplow.fem.verification import cell_averages, observed_orders
 
 FIG = Path(__file__).resolve().parents[1] / "docs" / "figures"
+ELL_REF = 0.05  # d: the over-nonlocal studies' ℓ, for which MODES and SIDE are given
 SIDE = 2.0 * np.pi / 10.0  # d: the box, a whole number of half-wavelengths of each mode below
 MODES = {"along x, ℓk = 1": (20.0, 0.0), "diagonal, ℓk = 1.06": (15.0, 15.0)}  # (k_x, k_z) in 1/d at ℓ = 0.05 d
 LEVELS = (0.07, 0.05, 0.035, 0.025, 0.0125)
@@ -54,11 +55,9 @@ def applied(h, ell, kx, kz, side=SIDE):
 def study(levels, ell):
     out = {}
     for name, (kx, kz) in MODES.items():
-        s = 0.05 / ell  # the modes (and the box, to keep them Neumann modes) keep ℓk for another ℓ
+        s = ELL_REF / ell  # the modes (and the box, to keep them Neumann modes) keep ℓk for another ℓ
         rows = [applied(h, ell, kx * s, kz * s, SIDE / s) for h in levels]
-        err = np.array([abs(r["R"] - r["symbol"]) for r in rows])
-        hs = np.array([r["h"] for r in rows])
-        orders = (np.log(err[:-1] / err[1:]) / np.log(hs[:-1] / hs[1:])).tolist()
+        orders = observed_orders([r["h"] for r in rows], [abs(r["R"] - r["symbol"]) for r in rows]).tolist()
         out[name] = {"rows": rows, "orders": orders}
     return out
 
@@ -116,14 +115,14 @@ def main(argv=None):
     if a.length <= 0:
         ap.error(f"--length {a.length}: the filter length must be > 0 (d)")
     levels = sorted(a.levels or (QUICK_LEVELS if a.quick else LEVELS), reverse=True)
-    side = SIDE * a.length / 0.05
+    side = SIDE * a.length / ELL_REF
     if len(levels) < 2 or min(levels) <= 0 or max(levels) > side / 4:
         ap.error(f"--levels {levels}: at least two, each in (0, {side / 4:.3f}] d (a quarter of the box)")
     t0 = time.process_time()
     res = study(levels, a.length)
     meta = {"mode": "quick" if a.quick else "default", "ell": a.length, "levels": levels,
             "command": "python validation/fem_filter_resolution.py" + (" --quick" if a.quick else "") + (
-                f" --length {a.length:g}" if a.length != 0.05 else "") + (
+                f" --length {a.length:g}" if a.length != ELL_REF else "") + (
                 " --levels " + " ".join(f"{h:g}" for h in levels) if a.levels else ""),
             "cpu_s": time.process_time() - t0}
     stem = FIG / ("fem_filter_resolution" + ("_quick" if a.quick else ""))
