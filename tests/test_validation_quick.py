@@ -14,7 +14,8 @@ import time
 
 import pytest
 
-from csplow.rheology import mu_I
+from csplow import load_scene
+from csplow.rheology import dmu_dI, mu_I
 from validation_scripts import FIG, ROOT, fresh_json, run_script
 
 
@@ -30,7 +31,10 @@ def test_fem_transition_quick_runs_and_writes_finite_sigma_F():
 
 def test_fem_mesh_convergence_quick_compares_the_local_and_nonlocal_bands():
     """Both laws on two levels: every run completes with a finite band width and mean force, and the
-    nonlocal band is wider than the local one (its length spreads the flow over several elements)."""
+    nonlocal band is wider than the local one (its length spreads the flow over several elements). The
+    band's inertial number is quasi-static-to-dense (0 < I < I_0), and its rate strengthening is the law's
+    I (dμ/dI + K a) at that I (monotone in I below I_0, so the median of one is the other at the median,
+    to the second half's averaging of a nearly linear function: 3 %)."""
     start = time.time()
     run_script("validation/fem_mesh_convergence.py", "--quick")
     doc = fresh_json(FIG / "fem_mesh_convergence_quick.json", start)
@@ -39,6 +43,12 @@ def test_fem_mesh_convergence_quick_compares_the_local_and_nonlocal_bands():
     for r in runs:
         assert r["complete"], r.get("error")
         assert math.isfinite(r["band_width"]) and math.isfinite(r["F_mean"]), (r["law"], r["h"])
+    m = load_scene("paper-bulk").material
+    for r in runs:
+        I = r["I_band"]
+        assert 0 < I < m.I0, (r["law"], r["h"], I)
+        expected = I * (dmu_dI(I, m.mu_s, m.mu_2, m.I0) + m.dilatancy_K * m.phi_eq_slope)
+        assert math.isclose(r["rate_strengthening_band"], expected, rel_tol=0.03), (r["law"], r["h"], expected)
     w = {(r["law"], r["h"]): r["band_width"] for r in runs}
     for h in {r["h"] for r in runs}:
         assert w[("nonlocal", h)] > w[("local", h)], w

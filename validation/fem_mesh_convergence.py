@@ -63,12 +63,34 @@ FIG = ROOT / "docs" / "figures"
 
 
 # ------------------------------------------------------------------------------------------ measuring
-def shear_rates(gd):
+def shear_rates(gd, I=None, rate_strengthening=None):
     """γ̇₉₉, the 99th percentile of the shear rate over the quadrature points (the tip's), and the band's
-    median γ̇ (over the points with γ̇ > 0.3 γ̇₉₉, the definition of docs/localisation.md's ξ in the band)."""
+    median γ̇ (over the points with γ̇ > 0.3 γ̇₉₉, the definition of docs/localisation.md's ξ in the band);
+    given the inertial number ``I`` and the rate strengthening I ∂μ_eff/∂I at the same points, their medians
+    over the band too (``I_band``, ``rate_strengthening_band``: the strength's rise per e-fold of γ̇ at fixed
+    φ and p, which damps a band's slip where it outweighs the dilatancy softening K (φ0 − φc)).
+
+    >>> r = shear_rates(np.array([0.0, 0.1, 1.0, 2.0]), I=np.array([0.0, 1e-4, 0.01, 0.03]))
+    >>> r["gd_band"], r["I_band"], "rate_strengthening_band" in r
+    (1.5, 0.02, False)
+    """
     gd99 = float(np.percentile(gd, 99))
-    band = gd[gd > 0.3 * gd99]
-    return {"gd99": gd99, "gd_band": float(np.median(band)) if band.size else None}
+    sel = gd > 0.3 * gd99
+    out = {"gd99": gd99, "gd_band": float(np.median(gd[sel])) if sel.any() else None}
+    for key, q in (("I_band", I), ("rate_strengthening_band", rate_strengthening)):
+        if q is not None:
+            out[key] = float(np.median(q[sel])) if sel.any() else None
+    return out
+
+
+def band_rates(step):
+    """``shear_rates`` of one plow step (csplow.fem.run's Step) with the inertial number and the rate
+    strengthening at its quadrature points: I = c_I γ̇/√p from the step's pressure (clamped as the field writer
+    clamps it) and I (dμ/dI + K a), the law's own derivative."""
+    gd, law = step.state["gd"], step.solver.law
+    p = np.maximum(step.problem.disc.pressure(step.state["p"]), 1e-12)
+    I = law.inertial(gd, p)
+    return shear_rates(gd, I, I * law.dmu_eff_dI(I))
 
 
 class Recorder:
@@ -91,7 +113,7 @@ class Recorder:
         dense = power_balance(step.solver, step.state, step.phi, self.phi_split)["dense_share"]
         self.steps.append({"F": float(step.info["F_x"]), "theta": float(step.theta),
                            "iterations": int(step.info["iterations"]), "dense_share": dense,
-                           "front": resolved_front(xs, s, self.threshold), **shear_rates(step.state["gd"]), **bw})
+                           "front": resolved_front(xs, s, self.threshold), **band_rates(step), **bw})
         self.profile = (xs, s, float(step.theta))
 
     def checkpoint_state(self):
@@ -189,8 +211,9 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
         row["x_band"] = float(np.nanmean(np.array([s_["x_band"] for s_ in st])[half]))
         ds = np.array([s_["dense_share"] for s_ in st])[half]
         row["dense_share"] = [float(np.mean(ds)), float(np.min(ds)), float(np.max(ds))]
-        for k in ("gd99", "gd_band"):  # v/d, means over the second half
-            vals = [s_[k] for s_, keep in zip(st, half) if keep and s_[k] is not None]
+        # means over the second half: γ̇ in v/d; I and the rate strengthening from runs that record them
+        for k in ("gd99", "gd_band", "I_band", "rate_strengthening_band"):
+            vals = [s_[k] for s_, keep in zip(st, half) if keep and s_.get(k) is not None]
             row[k] = float(np.mean(vals)) if vals else None
         Fh, xh = np.asarray(F)[half], np.asarray(x)[half]
         row["F_mean"] = float(Fh.mean())

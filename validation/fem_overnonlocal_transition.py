@@ -243,6 +243,8 @@ def measures(r):
            "band_width": r["band_width"], "cpu_s": r["cpu_s"], "elements": r["elements"],
            "reused_from": r.get("reused_from"), "travel_d": float(x[-1]), "dt": r["dt"], "check": r.get("check"),
            "implicit_factor_band": implicit_factor(sc.material.dilatancy_K, r["phi0"], r.get("gd_band"), r["dt"]),
+           # the band's median I and rate strengthening I (dμ/dI + K a), from runs that record them
+           "I_band": r.get("I_band"), "rate_strengthening_band": r.get("rate_strengthening_band"),
            "complete": True}
     try:
         FD = analysis.drag_force(x[w], F[w])
@@ -339,8 +341,8 @@ def markdown(rows, meta, checks=()):
                                                    if _meta_time(meta) == DT_PER_H else f", at {at}")
               + ", beside the run they vary:",
               "", "| run | h/d | Δt/(d/v) | K φ0 γ̇ Δt | ⟨F⟩ ± SE | σ_F ± SE (halves) | ΔL ± SE (spacings) | "
-              "η̃ stationary | renewals |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "η̃ stationary | renewals | band I | I (dμ/dI + K a) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
         listed = []
         for c in checks:
             base = [r for r in rows if r["phi0"] == c["phi0"] and r["h"] == c["h"] and r not in listed]
@@ -348,7 +350,8 @@ def markdown(rows, meta, checks=()):
             for r, label in [(b, f"reference (9 mm/s, {at})") for b in base] + [(c, c["check"])]:
                 L.append(f"| {label} | {r['h']:g} | {r['dt']:g} | {_f(r.get('implicit_factor_band'), '.3f')} | "
                          f"{_mean_cell(r)} | {_sigma_cell(r)} | "
-                         f"{_delta_L_cell(r)} | {_f(r['stationary_fraction_resolved'], '.3f')} | {r['renewals']} |")
+                         f"{_delta_L_cell(r)} | {_f(r['stationary_fraction_resolved'], '.3f')} | {r['renewals']} | "
+                         f"{_f(r.get('I_band'), '.4f')} | {_f(r.get('rate_strengthening_band'), '.3f')} |")
     L += ["", "Runs taken from the fem_mesh_convergence studies:", ""]
     L += sorted({f"- {r['reused_from']}" for r in list(rows) + list(checks) if r.get("reused_from")})
     return "\n".join(L) + "\n"
