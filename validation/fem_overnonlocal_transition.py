@@ -102,7 +102,8 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                   # φ0 = 0.63 on four levels at the Δt where h = 0.035 d's force and band are those of half of it
                   fixed(0.004375): {0.07: ["onl-m2-local-l0.05-muscl-dtfix0.004375-h0.07"],
                                     0.05: ["onl-m2-local-l0.05-muscl-dtfix0.004375-h0.05"],
-                                    0.035: ["onl-m2-local-l0.05-muscl-dt0.125-h0.035"]}},
+                                    0.035: ["onl-m2-local-l0.05-muscl-dt0.125-h0.035"],
+                                    0.025: ["onl-m2-local-l0.05-muscl-dtfix0.004375-h0.025"]}},
         # the exponential dilatancy step (fem.dilatancy_step): the time step's share that is the implicit rule's
         "muscl-exponential": {0.25: {0.05: ["onl-m2-local-l0.05-muscl-exp-h0.05"]}}}
 # at φ0 = 0.63: the plate speed (2 and 8 cm/s on the paper's 8 cm plate at its Froude number) and the time step
