@@ -13,7 +13,8 @@ Conventions (SI throughout):
 - ``F_z`` [N]: vertical force on the plate, positive upwards;
 - ``theta_deg``: mean angle of the shear band (flow boundary) from the horizontal, or None;
 - ``eta_m``: lab-frame position of the leading edge of the flowing region at half the plate depth,
-  measured from the plate's starting position, or None;
+  measured from the plate's starting position, or None (each model's own measure: the FEM resolves it inside
+  the elements, docs/fem.md "The flow front η"; the DEM by 1 d_g bins, docs/dem.md);
 - ``delta_A_over_AP``: the bed's cross-sectional area change after plowing over W d, or None.
 A value a model cannot give is None (null in JSON), never 0.
 

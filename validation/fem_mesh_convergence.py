@@ -52,11 +52,10 @@ import numpy as np
 from csplow import analysis, load_scene
 from csplow.scene import parse_assignments
 from csplow.errors import InputError, SimulationError
-from csplow.fem.band import X_MAX, Z_LINE, band_width, speed_profile
+from csplow.fem.band import X_MAX, Z_LINE, band_width, resolved_front, speed_profile
 from csplow.fem.power import power_balance
 
 import parallel  # validation/parallel.py, beside this script
-from fem_transition import resolved_front
 
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
@@ -97,7 +96,7 @@ class Recorder:
     """Per step of one run (csplow.fem.run's ``on_step``): the plate force (rho_s g d^2 per unit width, as the
     solver reports it), theta, the band width, the dense share of the shear work (csplow.fem.power: the
     part done in material denser than ``phi_split``) and the flow front at half depth resolved inside the
-    elements (fem_transition.resolved_front, in the plate's frame; the lab speed ``threshold``); and the last
+    elements (csplow.fem.band.resolved_front, in the plate's frame; the lab speed ``threshold``); and the last
     speed profile."""
 
     def __init__(self, phi_split, threshold, x_max=X_MAX):

@@ -113,25 +113,11 @@ class FrontRecorder:
         self.x_front = []
 
     def __call__(self, step):
-        from csplow.fem.band import Z_LINE, speed_profile
+        from csplow.fem.band import Z_LINE, resolved_front, speed_profile
 
         prob = step.problem
         xs, s = speed_profile(prob, step.state["u"], z=Z_LINE, x_max=prob.length - 1e-6, n=PROBES)
         self.x_front.append(resolved_front(xs, s, self.threshold))
-
-
-def resolved_front(xs, s, threshold):
-    """Outermost x where the lab-frame speed s(x) is ≥ threshold, interpolated linearly; NaN where
-    nothing flows on the line or the flow reaches its end.
-
-    >>> resolved_front(np.array([0.0, 1.0, 2.0, 3.0]), np.array([1.0, 0.5, 0.0, 0.0]), 0.25)
-    1.5
-    """
-    above = np.flatnonzero(s >= threshold)
-    if above.size == 0 or above[-1] == xs.size - 1:
-        return math.nan
-    i = int(above[-1])
-    return float(xs[i] + (threshold - s[i]) * (xs[i + 1] - xs[i]) / (s[i + 1] - s[i]))
 
 
 def renewals(x_d, ahead_d, jump=RENEWAL_JUMP_D, rate=RENEWAL_RATE):

@@ -12,20 +12,52 @@ import numpy as np
 
 Z_LINE = -0.5  # half plate depth, in d
 X_MAX = 1.8  # the mesh's fine region ends at x = 1.8 d
-_PROBES: dict = {}  # the last probe matrix and the mesh object it was built on
+_PROBES: dict = {}  # the probe matrices per line (z, x_max, n), and the mesh object they were built on
 
 
 def speed_profile(prob, u, z=Z_LINE, x_max=X_MAX, n=801):
     """(xs, s): lab-frame speed |u + e_x| (units v) of the P2 velocity along z = const, 0 <= x <= x_max."""
     # the probe matrix is kept for the mesh object it was built on (held, so that a later mesh cannot
     # reuse its id): one build per mesh, not per step
+    # the solver's front and a study's band width probe different lines of one mesh at every step
     key = (z, x_max, n)
-    if _PROBES.get("mesh") is not prob.mesh or _PROBES.get("key") != key:
+    if _PROBES.get("mesh") is not prob.mesh:
+        _PROBES.clear()
+        _PROBES["mesh"] = prob.mesh
+    if key not in _PROBES:
         xs = np.linspace(0.0, x_max, n)
-        _PROBES.update(mesh=prob.mesh, key=key, xs=xs, P=prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])))
-    xs, P = _PROBES["xs"], _PROBES["P"]
+        _PROBES[key] = (xs, prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])))
+    xs, P = _PROBES[key]
     v = P @ u
     return xs, np.hypot(v[: xs.size] + 1.0, v[xs.size:])
+
+
+def front_near(prob, u, x_guess, threshold, z=Z_LINE, reach=3.0, n=49):
+    """The flow front on the line z (csplow.fem.band.resolved_front) searched within ``reach`` elements of
+    ``x_guess`` (an element-located front), sampled every h/8: a few probe points per step, so that a mesh
+    that moves every step (the moving top) costs no more than one that does not. NaN where the window does
+    not hold the front (the caller decides)."""
+    lo, hi = max(0.0, x_guess - reach * prob.h), min(prob.length - 1e-6, x_guess + reach * prob.h)
+    xs = np.linspace(lo, hi, n)
+    v = prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])) @ u
+    return resolved_front(xs, np.hypot(v[:n] + 1.0, v[n:]), threshold)
+
+
+def resolved_front(xs, s, threshold):
+    """The flow front on a line: the outermost x where the lab-frame speed s(x) is >= ``threshold``,
+    interpolated linearly between samples; NaN where nothing flows on the line or the flow reaches its end.
+
+    Resolved inside the elements, so that its rate is the front's: a front located by whole elements moves
+    in steps of the element spacing, and where that spacing is close to 2 v dt a front moving at any speed
+    reads, by central differences, as standing still (docs/fem.md "The flow front η").
+
+    >>> resolved_front(np.array([0.0, 1.0, 2.0, 3.0]), np.array([1.0, 0.5, 0.0, 0.0]), 0.25)
+    1.5
+    """
+    above = np.flatnonzero(s >= threshold)
+    if above.size == 0 or above[-1] == xs.size - 1:
+        return math.nan
+    return _cross(xs, s, int(above[-1]), threshold)
 
 
 def _cross(xs, s, i, level):

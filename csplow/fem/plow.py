@@ -11,6 +11,7 @@ operators (and the one factorisation) on the moved mesh before the next solve.
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ from csplow.scene import same_run_scene
 
 from . import alg2
 from .alg2 import ALG2
+from .band import Z_LINE, front_near
 from .coupling import midpoint_corrector, predictor_dt
 from .fluidity import Fluidity, FluidityDG
 from .law import Law
@@ -96,7 +98,14 @@ class HelmholtzFilter:
 def band_geometry(prob, u, threshold):
     """Flow front x_f(z) per horizontal strip (largest x of elements whose lab-frame speed |u + e_x|
     exceeds ``threshold``), the band angle theta = atan(1/b) of the fit x_f = a + b z over
-    -0.9 < z < -0.1, and x_f at half depth. Returns (theta_deg, x_half, speed_el)."""
+    -0.9 < z < -0.1, and x_f at half depth resolved inside the elements (csplow.fem.band.front_near: the
+    velocity along z = -d/2 within 3 h of the strip's element value, which it keeps where nothing flows
+    there or the window misses the front). Returns (theta_deg, x_half, speed_el).
+
+    x_half is the record's eta, whose rate decides its stationary fraction: by whole elements it would move
+    in steps of the centroid spacing (h/3 on the structured fine region), which reads as standing still
+    wherever that spacing is within 5 % of 2 v dt (h = 0.025 d at dt = 0.004375 d/v: 9.6 % of a run
+    whose resolved front stood still 2.8 %; docs/fem.md "The flow front η")."""
     D = prob.disc
     ux = np.stack([np.asarray(D.ub.interpolate(u))[k] for k in range(2)])  # (2, nel, nq)
     sp_ = np.sqrt((ux[0] + 1.0) ** 2 + ux[1] ** 2)
@@ -115,8 +124,11 @@ def band_geometry(prob, u, threshold):
     if ok.sum() >= 4:
         b = np.polyfit(zs[ok], xf[ok], 1)[0]
         theta = np.degrees(np.arctan2(1.0, b)) if b > 0 else 90.0
-    sel = flowing & (np.abs(zc + 0.5) < hz)
+    sel = flowing & (np.abs(zc - Z_LINE) < hz)
     x_half = xc[sel].max() if sel.any() else 0.0
+    if sel.any():
+        x_line = front_near(prob, u, x_half, threshold)
+        x_half = x_line if math.isfinite(x_line) else x_half
     return theta, x_half, speed
 
 
