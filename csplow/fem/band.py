@@ -17,9 +17,8 @@ _PROBES: dict = {}  # the probe matrices per line (z, x_max, n), and the mesh ob
 
 def speed_profile(prob, u, z=Z_LINE, x_max=X_MAX, n=801):
     """(xs, s): lab-frame speed |u + e_x| (units v) of the P2 velocity along z = const, 0 <= x <= x_max."""
-    # the probe matrix is kept for the mesh object it was built on (held, so that a later mesh cannot
-    # reuse its id): one build per mesh, not per step
-    # the solver's front and a study's band width probe different lines of one mesh at every step
+    # the probe matrices are kept for the mesh object they were built on (held, so that a later mesh cannot
+    # reuse its id), one per line, since a study may probe two lines at every step: one build per mesh and line
     key = (z, x_max, n)
     if _PROBES.get("mesh") is not prob.mesh:
         _PROBES.clear()
