@@ -91,6 +91,7 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                   # step's error
                   fixed(0.0021875): {0.07: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0",
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0b",
+                                            "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0c",
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07"],
                                      0.05: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05-phi0",
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05-phi0b",
