@@ -27,8 +27,14 @@ def speed_profile(prob, u, z=Z_LINE, x_max=X_MAX, n=801):
         xs = np.linspace(0.0, x_max, n)
         _PROBES[key] = (xs, prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])))
     xs, P = _PROBES[key]
+    return xs, _lab_speed(P, u)
+
+
+def _lab_speed(P, u):
+    """|u + e_x| at the points of the probe matrix P (its rows: every point's x-component, then its z-component)."""
     v = P @ u
-    return xs, np.hypot(v[: xs.size] + 1.0, v[xs.size:])
+    n = v.size // 2
+    return np.hypot(v[:n] + 1.0, v[n:])
 
 
 def front_near(prob, u, x_guess, threshold, z=Z_LINE, reach=3.0, n=49):
@@ -38,8 +44,7 @@ def front_near(prob, u, x_guess, threshold, z=Z_LINE, reach=3.0, n=49):
     not hold the front (the caller decides)."""
     lo, hi = max(0.0, x_guess - reach * prob.h), min(prob.length - 1e-6, x_guess + reach * prob.h)
     xs = np.linspace(lo, hi, n)
-    v = prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])) @ u
-    return resolved_front(xs, np.hypot(v[:n] + 1.0, v[n:]), threshold)
+    return resolved_front(xs, _lab_speed(prob.disc.ub.probes(np.vstack([xs, np.full(n, z)])), u), threshold)
 
 
 def resolved_front(xs, s, threshold):
