@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib.util
 import subprocess
+import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,5 +23,10 @@ def module_at(rev: str, path: str, package: str):
     spec = importlib.util.spec_from_loader(f"{package}._at_{rev}", loader=None)
     mod = importlib.util.module_from_spec(spec)
     mod.__package__ = package
-    exec(compile(src.stdout, f"{rev}:{path}", "exec"), mod.__dict__)
+    # compiled from a file of its own (a temporary folder, never the repository): numba's njit(cache=True) needs a
+    # source file to key its cache on, and tracebacks then show the old lines
+    where = Path(tempfile.mkdtemp(prefix=f"csplow-{rev}-")) / Path(path).name
+    where.write_text(src.stdout, encoding="utf-8")
+    mod.__file__ = str(where)
+    exec(compile(src.stdout, str(where), "exec"), mod.__dict__)
     return mod

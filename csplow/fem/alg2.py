@@ -17,8 +17,10 @@ With delta = 0 (fem.regularisation = 0) rigid zones are exactly rigid and the yi
 The tension cut-off is p+ = max(p, p_floor) in tau. The wall friction is a boundary multiplier of
 the same kind (slip s_b, traction lambda_b, |lambda_b| <= mu_w sigma_n).
 Converged: ||D'(u) - q|| / ||D'(u)|| < tol and the plate force drifts by less than tol (relative)
-per 50 iterations, measured over the last 10 (5 x the change in 10 iterations: a warm-started step
-needs 20 iterations at least, not 60).
+per 50 iterations, measured over the last 10 (5 x the change in 10 iterations), tested every
+``check_every`` iterations (fem.check_every): every 10, a warm-started step takes 20 iterations at least;
+every iteration, it stops at the first one where the criterion holds, from the 11th. The force is the
+reaction on the plate's rows alone, so testing costs a few residual norms.
 The yield pressure is the vertex average of the element-mean pressure ('smooth'), relaxed by
 ``relax`` per iteration: with the raw P1DG pressure the fixed point in p has a period-2 cycle
 (band elements flip rigid at p > 0 <-> fluid at p < 0), with element means it stalls at 1e-3.
@@ -46,6 +48,50 @@ SOLVE_CHECK = 1e-5
 # Iterations without a 1 % (STALL_DROP) fall of the best residual after which the plow's ALG2 stops as stalled
 # (StallWatch); above the default fem.max_iterations (2000), so it acts only where more iterations are allowed.
 STALL_WINDOW, STALL_DROP = 2000, 0.01
+# The convergence test: every CHECK_EVERY iterations (fem.check_every, one of CHECK_CADENCES: the drift is
+# measured over DRIFT_SPAN iterations, so the cadence divides it), the plate force's drift is DRIFT_SCALE times
+# its change over the last DRIFT_SPAN iterations (its drift per 50). With a check every 10 iterations a
+# warm-started step takes 20 at least; checked every iteration it stops from the 11th.
+CHECK_EVERY, CHECK_CADENCES, DRIFT_SPAN, DRIFT_SCALE = 10, (1, 2, 5, 10), 10, 5.0
+
+
+def smooth_pressure_operator(D, mesh):
+    """The sparse map from the P1DG pressure dofs to the 'smooth' yield pressure at the quadrature points
+    (nel nq x np_): element means of the pressure, averaged onto the vertices (each vertex the plain mean of
+    its elements'), interpolated linearly inside each element. One product per iteration, where the three
+    steps and scikit-fem's interpolation cost a tenth of an ALG2 iteration.
+
+    >>> from csplow.fem.mesh import rectangle_mesh
+    >>> from csplow.fem.discrete import Discretisation
+    >>> m = rectangle_mesh(4, 3); D = Discretisation(m)
+    >>> Y = smooth_pressure_operator(D, m)
+    >>> bool(np.allclose(Y @ np.full(D.np_, 2.0), 2.0))   # a uniform pressure stays uniform
+    True
+    """
+    from skfem import Basis, ElementTriP1
+
+    nel, nq, nv = D.nel, D.nq, mesh.p.shape[1]
+    # element means: (1/|K|) sum_q w_q p(x_q)
+    rq = np.repeat(np.arange(nel), nq)
+    mean = sp.csr_matrix(((D.w / D.area[:, None]).ravel(), (rq, np.arange(nel * nq))), shape=(nel, nel * nq)) @ D.Pop
+    t = mesh.t
+    cnt = np.bincount(t.ravel(), minlength=nv)
+    to_vertex = sp.csr_matrix((1.0 / cnt[t.ravel()], (t.ravel(), np.tile(np.arange(nel), 3))), shape=(nv, nel))
+    # the P1 basis at the quadrature points: barycentric coordinates (nel nq x nv)
+    p1 = Basis(mesh, ElementTriP1(), quadrature=D.ub.quadrature)
+    lam = np.stack([np.asarray(p1.basis[k][0]) for k in range(3)], axis=-1)  # (nel, nq, 3)
+    cols = np.repeat(p1.element_dofs.T[:, None, :], nq, axis=1)
+    interp = sp.csr_matrix((lam.ravel(), (np.repeat(np.arange(nel * nq), 3), cols.ravel())), shape=(nel * nq, nv))
+    return (interp @ (to_vertex @ mean)).tocsr()
+
+
+def _reaction_rows(D, rows):
+    """The operators of the reaction R = int sigma':D'(v) - int p div v - int f.v on the velocity rows ``rows``:
+    (the quadrature points they read, D' there from u, the weighted stress transposes on those rows and
+    points, the divergence block's transpose on those rows)."""
+    SopTw_r = [S[rows] for S in D.SopTw]
+    cols = np.unique(np.concatenate([S.indices for S in SopTw_r]))
+    return (cols, [S[cols] for S in D.Sop], [S[:, cols].tocsr() for S in SopTw_r], D.B.T.tocsr()[rows])
 
 
 class StallWatch:
@@ -335,7 +381,7 @@ class ALG2:
     def __init__(self, problem, law, r0=1.0, r_floor_depth=0.05, p_floor=0.0, tol=1e-4, max_iter=3000,
                  phi_ref=None, relax=0.1, pmode="smooth", delta=0.0, anderson=0, rb_factor=1.0, fluidity=None,
                  fluidity_every=10, creep_dilates=True, factorised=None, stall_window=None,
-                 dilatancy_step="implicit"):
+                 dilatancy_step="implicit", check_every=CHECK_EVERY):
         self.pb, self.law = problem, law
         # None: no stall test (the verification problems run to max_iter as before); the plow gives STALL_WINDOW
         self.stall_window = None if stall_window is None else int(stall_window)
@@ -362,6 +408,10 @@ class ALG2:
         if dilatancy_step not in DILATANCY_STEPS:
             raise ValueError(f"dilatancy_step {dilatancy_step!r}: allowed {DILATANCY_STEPS}")
         self.dilatancy_step = dilatancy_step
+        if int(check_every) not in CHECK_CADENCES:
+            raise ValueError(f"check_every {check_every!r}: allowed {CHECK_CADENCES}")
+        self.check_every = int(check_every)
+        self._force_ops = None  # the reaction's rows at the plate (built on the first force)
         self.freeze_wall = False  # True: the wall's normal stress is held (lagged from the last step)
         # lag_pressure: the yield pressure (and wall normal stress) are those of the previous step,
         # so each step is a convex problem (converges); they are relaxed towards the new pressure
@@ -459,7 +509,7 @@ class ALG2:
             sb_ = x[5 * nqp + nb_:].reshape(lam_b.shape) / (swb * srb)
             return q_, lam_, py_, lb_, sb_
 
-        hist, F_hist = [], []
+        hist, F_at = [], {}  # F_at: the plate force at each checked iteration
         x_acc = None
         t_solve = t_point = 0.0
         converged = False
@@ -520,12 +570,17 @@ class ALG2:
                 gd = SQ2 * np.sqrt((q**2).sum(0))
             t_point += time.perf_counter() - t1
             t_solve += t1 - t0
-            if it % 10 == 0 or it == self.max_iter:
+            if it % self.check_every == 0 or it == self.max_iter:
                 res = np.sqrt(np.sum(D.w * ((s_u - q_plain) ** 2).sum(0))) / max(
                     np.sqrt(np.sum(D.w * (s_u**2).sum(0))), 1e-30)
-                Fx, Fz = self.force(u, p, q_plain, lam_plain, f_eff(u))
-                F_hist.append(Fx)
-                dF = 5.0 * abs(F_hist[-1] - F_hist[-2]) / max(abs(Fx), 1e-30) if len(F_hist) > 1 else np.inf
+                Fx, Fz = self.force(u, p, q_plain, lam_plain, f_eff(u), s_u=s_u)
+                # the drift over the last DRIFT_SPAN iterations (at an off-cadence max_iter: since the
+                # oldest check within them)
+                back = [k for k in F_at if it - DRIFT_SPAN <= k < it]
+                F_at[it] = Fx
+                dF = DRIFT_SCALE * abs(Fx - F_at[min(back)]) / max(abs(Fx), 1e-30) if back else np.inf
+                for k in [k for k in F_at if k <= it - DRIFT_SPAN]:
+                    del F_at[k]
                 hist.append((it, res, dF, Fx))
                 if callback is not None:
                     callback(it, res, dF, Fx)
@@ -560,34 +615,42 @@ class ALG2:
 
     def _yield_pressure(self, p):
         """Pressure at the quadrature points for the yield stress: P1DG values ('p1'), element means
-        ('p0') or vertex averages of the element means ('smooth')."""
+        ('p0') or vertex averages of the element means ('smooth', one precomputed operator:
+        :func:`smooth_pressure_operator`)."""
         D = self.pb.disc
-        pq = D.pressure(p)
         mode = self.pmode
+        if mode == "smooth":
+            if not hasattr(self, "_smooth_op"):
+                self._smooth_op = smooth_pressure_operator(D, self.pb.mesh)
+            return (self._smooth_op @ p).reshape(D.nel, D.nq)
+        pq = D.pressure(p)
         if mode == "p1":
             return pq
         pe = (pq * D.w).sum(1) / D.area
-        if mode == "p0":
-            return np.repeat(pe[:, None], D.nq, axis=1)
-        m = self.pb.mesh
-        if not hasattr(self, "_vavg"):
-            t = m.t
-            cnt = np.bincount(t.ravel(), minlength=m.p.shape[1])
-            self._vavg = (t, cnt)
-            # barycentric coordinates of the quadrature points (P1 interpolation inside each element)
-            from skfem import Basis, ElementTriP1
-            self._p1b = Basis(m, ElementTriP1(), quadrature=D.ub.quadrature)
-        t, cnt = self._vavg
-        pv = np.bincount(t.ravel(), weights=np.repeat(pe[None, :], 3, axis=0).ravel(), minlength=m.p.shape[1]) / cnt
-        return np.asarray(self._p1b.interpolate(pv))
+        return np.repeat(pe[:, None], D.nq, axis=1)
 
-    def force(self, u, p, q, lam, f_body, toe=False):
+    def force(self, u, p, q, lam, f_body, toe=False, s_u=None):
         """Consistent reaction at the plate: R = int sigma':D'(v) - int p div v - int f.v.
 
-        ``toe=True`` adds the toe vertex's x-reaction (whose basis function also spans the floor side)."""
+        ``toe=True`` adds the toe vertex's x-reaction (whose basis function also spans the floor side).
+        R is computed on the rows the forces read alone (the problem's ``force_dofs``), from the
+        quadrature points of the elements that touch the plate: the same sums, row by row, as the full
+        vector's, at a cost that does not grow with the mesh (so the convergence test may run every
+        iteration). ``s_u``: D'(u) at the quadrature points, where the caller has it."""
         D = self.pb.disc
-        sig = lam + self.r * (D.strain(u) - q)
-        R = D.stress_load(sig) - D.B.T @ p - f_body
+        rows = getattr(self.pb, "force_dofs", None)
+        if rows is None:  # a problem that does not say which rows it reads: the whole vector
+            sig = lam + self.r * ((D.strain(u) if s_u is None else s_u) - q)
+            R = D.stress_load(sig) - D.B.T @ p - f_body
+        else:
+            if self._force_ops is None:
+                self._force_ops = _reaction_rows(D, rows)
+            cols, S_c, SopTw_rc, BT_r = self._force_ops
+            s_c = [S @ u for S in S_c] if s_u is None else [s_u[k].ravel()[cols] for k in range(2)]
+            r_c = self.r.ravel()[cols]
+            sig = [lam[k].ravel()[cols] + r_c * (s_c[k] - q[k].ravel()[cols]) for k in range(2)]
+            R = np.zeros(D.nu)
+            R[rows] = SopTw_rc[0] @ sig[0] + SopTw_rc[1] @ sig[1] - BT_r @ p - f_body[rows]
         Fx, Fz = self.pb.forces(R)
         if toe:
             Fx += float(R[self.pb.toe_x].sum())

@@ -241,7 +241,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         return ALG2(prob, law, r0=f.augmentation, relax=f.pressure_relaxation, p_floor=f.pressure_floor,
                     tol=f.tolerance, max_iter=f.max_iterations, phi_ref=mat.phi0, delta=f.regularisation,
                     fluidity=fl, creep_dilates=f.creep_dilates, factorised=factorised,
-                    stall_window=alg2.STALL_WINDOW, anderson=f.anderson, dilatancy_step=f.dilatancy_step)
+                    stall_window=alg2.STALL_WINDOW, anderson=f.anderson, dilatancy_step=f.dilatancy_step,
+                    check_every=f.check_every)
 
     def make_filter(mesh):
         return HelmholtzFilter(mesh, f.filter_length, f.filter_weight, f.filter_dilatancy) if f.filter_length > 0 else (lambda x: (x, x))

@@ -54,6 +54,8 @@ class PlowProblem:
         # reaction dofs: the plate's x-dofs without the toe (its support reaches the floor side)
         self.react_x = np.setdiff1d(self.plate_x, self.toe_x)
         self.react_z = np.setdiff1d(self.plate_z, self.toe_z)
+        # every row of the reaction that forces() and the toe's force read: ALG2 computes R on these alone
+        self.force_dofs = np.unique(np.concatenate([self.react_x, self.react_z, self.toe_x]))
         X, Z = D.xq
         self.zq = Z
         self.xq = X

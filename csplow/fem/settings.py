@@ -88,6 +88,9 @@ SETTINGS: dict[str, Field] = {
                       "recombined; 0 = plain ALG2): it takes the local law's softening band below the residual floor at "
                       "which plain ALG2 cycles (docs/fem.md 'Anderson acceleration')", low=0, high=50),
     "max_iterations": Field(int, 2000, "", "most nonlinear iterations per step", low=1, high=1000000),
+    "check_every": Field(int, 10, "", "ALG2 iterations between convergence tests (the force's drift is always "
+                         "taken over 10): 10 makes a warm-started step take 20 iterations at least, 1 lets it stop "
+                         "from the 11th (validation/bench_alg2_check.py)", choices=(1, 2, 5, 10)),
     "cfl": Field(float, 0.5, "", "Courant number of the explicit upwind transport of phi "
                  "(sub-steps are taken when a step would exceed it)", low=0.0, low_open=True, high=1.0),
     "transport": Field(str, "upwind", "", "scheme of the phi transport: 'upwind' (first order, numerical "

@@ -227,6 +227,7 @@ class BagnoldProblem:
         self.plate_zq = np.zeros((0, 1))
         self.plate_w = np.zeros((0, 1))
         self.toe_x = np.zeros(0, dtype=int)
+        self.force_dofs = np.zeros(0, dtype=int)  # no plate: forces() reads no row of the reaction
         ca = np.cos(self.alpha)
         sides = FacetBasis(self.mesh, D.ub.elem, facets=self.mesh.facets_satisfying(
             lambda x: (np.abs(x[0]) < eps) | (np.abs(x[0] - width) < eps)), intorder=6)
@@ -280,11 +281,11 @@ def solve_bagnold(nz, angle_deg=24.0, mu_s=0.38, mu_2=0.64, I0=0.279, c_I=1 / 30
             "converged": info["converged"]}
 
 
-def solve_rankine_wall(tol, anderson=0, held=True, h=0.1, max_iter=20000):
+def solve_rankine_wall(tol, anderson=0, held=True, h=0.1, max_iter=20000, check_every=10):
     """One ALG2 solve of the retaining-wall scene at mesh size ``h`` (in d), with the yield pressure held at
     Rankine's mean stress p = 2 ρ g |z| (``held``: the plow's held-pressure step, a convex problem with one
     stress field) or relaxed towards the computed pressure inside the iteration (δ = 1e-4, the quasi-static
-    checks' mode). Returns (info, F_Rankine) with F_Rankine = ½ K_p ρ g d² in the plow's units; used by
+    checks' mode), its convergence tested every ``check_every`` iterations. Returns (info, F_Rankine) with F_Rankine = ½ K_p ρ g d² in the plow's units; used by
     tests/fem/test_anderson.py and validation/bench_anderson.py."""
     from csplow import load_scene
 
@@ -296,7 +297,7 @@ def solve_rankine_wall(tol, anderson=0, held=True, h=0.1, max_iter=20000):
     pb = PlowProblem(h=h, grading=4.0, length=3.0, depth=sc.bed.depth / sc.plate.depth, tip_ratio=8.0)
     law, phi0 = Law.from_scene(sc), sc.material.phi0
     s = ALG2(pb, law, r0=1.0, tol=tol, max_iter=max_iter, phi_ref=phi0, delta=0.0 if held else 1e-4,
-             anderson=anderson)
+             anderson=anderson, check_every=check_every)
     st = s.initial_state()
     if held:
         s.lag_pressure = True
