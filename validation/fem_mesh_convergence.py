@@ -131,6 +131,27 @@ LAWS = ("local", "filtered", "nonlocal")
 CHECKPOINT_EVERY = 0.5  # d of plate travel between the checkpoints of --checkpoints
 OSCILLATING = 0.005  # sigma_F / <F> below which a record is steady and its Delta L is no period
 QUANTITIES = ("band_width", "F_mean", "sigma_F", "delta_L_d", "band_width_slope")  # with observed orders
+# the share of the second half's steps on which a band width must have been measured for it to stand for the run:
+# where the flowing region reaches past the probe line's end (x_10 beyond it) a step has no width, and the mean
+# over the steps that have one is that of the times the band was short (a loose bed: --probe-to)
+COVERAGE_MIN = 0.9
+
+
+def band_width_coverage(row):
+    """The share of the second half's steps with a measured band width (None for a record without widths); a row
+    that carries ``band_width_coverage`` (a summary, fem_overnonlocal_transition.measures) gives its own.
+
+    >>> band_width_coverage({"x_d": [0, 1, 2, 3], "w_steps": [0.3, 0.3, None, 0.31]})
+    0.5
+    """
+    if row.get("band_width_coverage") is not None:
+        return row["band_width_coverage"]
+    x, w = row.get("x_d") or [], row.get("w_steps") or []
+    if not w or len(w) != len(x):
+        return None
+    half = np.asarray(x, dtype=float) >= 0.5 * x[-1]
+    ws = np.array([np.nan if v is None else v for v in w], dtype=float)[half]
+    return float(np.isfinite(ws).mean())
 
 
 def scene_for(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, initial_outer=None, top=None,
@@ -207,6 +228,7 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
         row["band_width"] = float(np.nanmean(ws)) if np.isfinite(ws).any() else None
         row["band_width_std"] = float(np.nanstd(ws)) if np.isfinite(ws).any() else None
         row["band_width_slope"] = float(np.nanmean(wsl)) if np.isfinite(wsl).any() else None
+        row["band_width_coverage"] = band_width_coverage(row)
         row["x_band"] = float(np.nanmean(np.array([s_["x_band"] for s_ in st])[half]))
         ds = np.array([s_["dense_share"] for s_ in st])[half]
         row["dense_share"] = [float(np.mean(ds)), float(np.min(ds)), float(np.max(ds))]
@@ -269,6 +291,8 @@ def convergence(rows, key, size="h"):
     ok = [r for r in rows if r.get("complete") and r.get(key) is not None]
     if key == "delta_L_d":  # a period only where the force oscillates (else: crossings of a solver-level wander)
         ok = [r for r in ok if oscillates(r)]
+    if key.startswith("band_width"):  # a width measured on too few steps does not stand for its level
+        ok = [r for r in ok if (band_width_coverage(r) or 1.0) >= COVERAGE_MIN]
     ok.sort(key=lambda r: -r[size])
     h = [r[size] for r in ok]
     q = [r[key] for r in ok]
@@ -474,7 +498,10 @@ def markdown(rows, conv, meta):
             dls = f"— ({r.get('n_crossings', 0)} crossing{'s' if r.get('n_crossings', 0) != 1 else ''})"
         ds = r.get("dense_share")
         dss = f"{ds[0]:.3f} [{ds[1]:.3f}, {ds[2]:.3f}]" if ds else "—"
-        L.append(f"| {r['phi0']:.4g} | {r['law']} | {r['h']:g} | {r.get('elements', '—')} | {_f(w, '.4f')} | "
+        cov = band_width_coverage(r)
+        wcell = _f(w, '.4f') + (f" (on {100 * cov:.0f} % of the steps)" if w is not None and cov is not None
+                                and cov < COVERAGE_MIN else "")
+        L.append(f"| {r['phi0']:.4g} | {r['law']} | {r['h']:g} | {r.get('elements', '—')} | {wcell} | "
                  f"{_f(None if w is None else w / r['h'], '.2f')} | {_f(r.get('band_width_slope'), '.4f')} | "
                  f"{_f(r.get('F_mean'), '.4f')} | {_f(r.get('sigma_F'), '.4f')}"
                  + (f" ± {se_s:.4f}" if se_s is not None else "") + f" ({', '.join(f'{v:.4f}' for v in halves) or '—'}) | {dls} | {dss} | {r['travel_d']:.2f} | "

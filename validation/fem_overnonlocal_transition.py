@@ -47,7 +47,8 @@ from csplow.errors import InputError
 
 import fem_transition as ft
 import variant_runs  # validation/variant_runs.py, beside this script
-from fem_mesh_convergence import convergence, event_spacings, half_window_sigma, one, oscillates, welch
+from fem_mesh_convergence import (COVERAGE_MIN, band_width_coverage, convergence, event_spacings, half_window_sigma,
+                                  one, oscillates, welch)
 from fem_time_step import implicit_factor
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -246,7 +247,8 @@ def measures(r):
            "delta_L_d": r["delta_L_d"] if oscillates(r) else None,
            "spacings_d": event_spacings(r).tolist() if oscillates(r) else [],
            "theta_range_deg": [float(theta[w].min()), float(theta[w].max())],
-           "band_width": r["band_width"], "cpu_s": r["cpu_s"], "elements": r["elements"],
+           "band_width": r["band_width"], "band_width_coverage": band_width_coverage(r),
+           "cpu_s": r["cpu_s"], "elements": r["elements"],
            "reused_from": r.get("reused_from"), "travel_d": float(x[-1]), "dt": r["dt"], "check": r.get("check"),
            "implicit_factor_band": implicit_factor(sc.material.dilatancy_K, r["phi0"], r.get("gd_band"), r["dt"]),
            # the band's median I and rate strengthening I (dμ/dI + K a), from runs that record them
@@ -266,7 +268,7 @@ def measures(r):
         out["sigma_F_se"] = out["F_mean_se"] = out["cycles"] = out["band_width_se"] = out["delta_L_d_se"] = None
     fm = ft.front_measures({"x_d": r["x_d"], "eta_resolved_d": r["eta_resolved_d"], "window_d": WINDOW * x[-1]})
     out.update({k: fm[k] for k in ("stationary_fraction_resolved", "renewals", "renewal_spacing_d",
-                                   "front_speed_median_v", "co_moving_share")})
+                                   "front_speed_median_v", "co_moving_share", "eta_resolved_valid_fraction")})
     out["wedge"] = wedge_cycle(r["phi0"])
     out["record"] = {"x_d": r["x_d"], "F": r["F"], "theta_deg": r["theta_deg"]}
     return out
@@ -293,7 +295,17 @@ def _delta_L_cell(r):
 
 
 def _width_cell(r):
-    return f"{r['band_width']:.3f}" + (f" ± {r['band_width_se']:.3f}" if r.get("band_width_se") is not None else "")
+    cov = r.get("band_width_coverage")
+    return (f"{r['band_width']:.3f}" + (f" ± {r['band_width_se']:.3f}" if r.get("band_width_se") is not None else "")
+            + (f" (on {100 * cov:.0f} % of the steps)" if cov is not None and cov < COVERAGE_MIN else ""))
+
+
+def _stationary_cell(r):
+    """η̃'s stationary share, with the share of the window on which the front was found where it is short of
+    COVERAGE_MIN (beyond the probe line's end the front is not found, and the share is that of the rest)."""
+    found = r.get("eta_resolved_valid_fraction")
+    return _f(r["stationary_fraction_resolved"], ".3f") + (
+        f" (front found on {100 * found:.0f} %)" if found is not None and found < COVERAGE_MIN else "")
 
 
 def _z(a, b, key):
@@ -323,7 +335,7 @@ def markdown(rows, meta, checks=()):
         L.append(f"| {r['h']:g} | {r['phi0']:g} | {r['phi0_minus_phi_c']:+.3f} | {_mean_cell(r)} | "
                  f"{_sigma_cell(r)} | {_delta_L_cell(r)} | {_width_cell(r)} | "
                  f"{r['theta_range_deg'][0]:.1f}–{r['theta_range_deg'][1]:.1f} | "
-                 f"{_f(r['stationary_fraction_resolved'], '.3f')} | {ren} | "
+                 f"{_stationary_cell(r)} | {ren} | "
                  f"{_f(r['front_speed_median_v'], '.2f')}; {_f(r['co_moving_share'], '.2f')} | "
                  f"{wg['sigma_F']:.3f} | {_f(wg['delta_L_d'], '.2f')} | {wg['F_min']:.2f}–{wg['F_max']:.2f} | "
                  f"{r['cpu_s']:.0f} |")
@@ -335,8 +347,11 @@ def markdown(rows, meta, checks=()):
         dl = _f(b["delta_L_d"] / a["delta_L_d"], ".2f") if a["delta_L_d"] and b["delta_L_d"] else "—"
         L.append(f"| {a['phi0']:g} | {a['h']:g} → {b['h']:g} | {100 * (b['F_mean'] / a['F_mean'] - 1):+.1f} % | "
                  f"{_z(a, b, 'F_mean')} | {b['sigma_F'] / max(a['sigma_F'], 1e-12):.2f} | {_z(a, b, 'sigma_F')} | "
-                 f"{dl} | {_z(a, b, 'delta_L_d')} | {b['band_width'] / a['band_width']:.2f} | "
-                 f"{_z(a, b, 'band_width')} |")
+                 f"{dl} | {_z(a, b, 'delta_L_d')} | " + (
+                     f"{b['band_width'] / a['band_width']:.2f} | {_z(a, b, 'band_width')} |"
+                     if min(band_width_coverage(a) or 1.0, band_width_coverage(b) or 1.0) >= COVERAGE_MIN else
+                     f"— (measured on {100 * (band_width_coverage(a) or 1.0):.0f} %, "
+                     f"{100 * (band_width_coverage(b) or 1.0):.0f} % of the steps) | — |"))
     L += orders_markdown(rows)
     L += timestep_markdown(rows, checks)
     L += fixed_step_markdown(rows, checks)

@@ -59,7 +59,7 @@ def smooth_pressure_operator(D, mesh):
     """The sparse map from the P1DG pressure dofs to the 'smooth' yield pressure at the quadrature points
     (nel nq x np_): element means of the pressure, averaged onto the vertices (each vertex the plain mean of
     its elements'), interpolated linearly inside each element. One product per iteration, where the three
-    steps and scikit-fem's interpolation cost a tenth of an ALG2 iteration.
+    steps and scikit-fem's interpolation cost about 8 % of an ALG2 iteration on h = 0.05 d.
 
     >>> from csplow.fem.mesh import rectangle_mesh
     >>> from csplow.fem.discrete import Discretisation
