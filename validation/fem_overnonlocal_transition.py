@@ -215,9 +215,11 @@ def _study_rows(tag, want, time, h=None):
 
 def stored_runs(transport="upwind", time=DT_PER_H):
     """Every complete run of ``RUNS[transport][time]`` (Δt/h or fixed(Δt)), checked against this study's law,
-    plate, drag and time step."""
-    rows = [r for h, tags in RUNS[transport][time].items() for tag in tags
-            for r in _study_rows(tag, _want(transport), time, h)]
+    plate, drag and time step. An entry (tag, φ0s) takes that study's runs at those φ0 alone (a φ0 that a later
+    study ran again, with its band measured further out)."""
+    rows = [r for h, tags in RUNS[transport][time].items() for entry in tags
+            for r in _study_rows(entry if isinstance(entry, str) else entry[0], _want(transport), time, h)
+            if isinstance(entry, str) or r["phi0"] in entry[1]]
     return sorted(rows, key=lambda r: (-r["h"], r["phi0"]))
 
 

@@ -285,8 +285,9 @@ def solve_rankine_wall(tol, anderson=0, held=True, h=0.1, max_iter=20000, check_
     """One ALG2 solve of the retaining-wall scene at mesh size ``h`` (in d), with the yield pressure held at
     Rankine's mean stress p = 2 ρ g |z| (``held``: the plow's held-pressure step, a convex problem with one
     stress field) or relaxed towards the computed pressure inside the iteration (δ = 1e-4, the quasi-static
-    checks' mode), its convergence tested every ``check_every`` iterations. Returns (info, F_Rankine) with F_Rankine = ½ K_p ρ g d² in the plow's units; used by
-    tests/fem/test_anderson.py and validation/bench_anderson.py."""
+    checks' mode), its convergence tested every ``check_every`` iterations. Returns (info, F_Rankine) with
+    F_Rankine = ½ K_p ρ g d² in the plow's units; used by tests/fem/test_anderson.py, tests/fem/test_alg2_check.py
+    and validation/bench_anderson.py."""
     from csplow import load_scene
 
     from .alg2 import ALG2
