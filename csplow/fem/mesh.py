@@ -11,6 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 
+# how far ahead of the plate the mesh keeps its finest spacing h (d): the passive wedge and its band (fem.fine_length)
+FINE_LENGTH = 1.8
+
+
 def graded_nodes(a: float, b: float, h: float, fine: tuple[float, float], grading: float) -> np.ndarray:
     """1D nodes on [a, b]: spacing h inside ``fine`` = (f0, f1), growing by 1.25 per cell outside,
     capped at grading * h. Deterministic float arithmetic (bit-identical on every machine)."""
@@ -78,10 +82,11 @@ def criss_cross(xs: np.ndarray, zs: np.ndarray):
     return p, t
 
 
-def plow_grid(h: float, grading: float, length: float, depth: float, tip: float = 1.0, tip_ratio: float = 8.0):
+def plow_grid(h: float, grading: float, length: float, depth: float, tip: float = 1.0, tip_ratio: float = 8.0,
+              fine_length: float = FINE_LENGTH):
     """The grid lines (xs, zs) of the plow mesh (see :func:`plow_mesh_arrays`); the moving top
     (:mod:`csplow.fem.surface`) moves the nodes of each column x = xs[i] vertically."""
-    xs = graded_nodes(0.0, length, h, (0.0, 1.8), grading)
+    xs = graded_nodes(0.0, length, h, (0.0, fine_length), grading)
     zlo = -depth
     fine_lo = max(zlo, -1.2 * tip)
     zs = graded_nodes(zlo, 0.0, h, (fine_lo, 0.0), grading)
@@ -93,21 +98,21 @@ def plow_grid(h: float, grading: float, length: float, depth: float, tip: float 
 
 
 def plow_mesh_arrays(h: float, grading: float, length: float, depth: float, tip: float = 1.0,
-                     tip_ratio: float = 8.0):
+                     tip_ratio: float = 8.0, fine_length: float = FINE_LENGTH):
     """Points and triangles of the plow domain [0, length] × [-depth, 0] (units of d).
 
-    Fine (spacing h) over the passive wedge and its band, 0 <= x <= 1.8, -min(depth, 1.2) <= z <= 0;
-    the tip depth z = -tip is always a grid line.
+    Fine (spacing h) over the passive wedge and its band, 0 <= x <= fine_length (1.8 by default),
+    -min(depth, 1.2) <= z <= 0; the tip depth z = -tip is always a grid line.
     """
-    return criss_cross(*plow_grid(h, grading, length, depth, tip, tip_ratio))
+    return criss_cross(*plow_grid(h, grading, length, depth, tip, tip_ratio, fine_length))
 
 
 def plow_mesh(h: float, grading: float = 4.0, length: float = 3.0, depth: float = 1.5, tip: float = 1.0,
-              tip_ratio: float = 8.0):
+              tip_ratio: float = 8.0, fine_length: float = FINE_LENGTH):
     """A scikit-fem ``MeshTri`` of the plow domain (see :func:`plow_mesh_arrays`)."""
     from skfem import MeshTri
 
-    p, t = plow_mesh_arrays(h, grading, length, depth, tip, tip_ratio)
+    p, t = plow_mesh_arrays(h, grading, length, depth, tip, tip_ratio, fine_length)
     return MeshTri(p, t)
 
 

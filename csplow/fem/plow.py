@@ -227,7 +227,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
     d, v, g, W = plate.depth, plate.speed, scene.bed.gravity, plate.width
     rho_s = mat.grain_density
     prob = PlowProblem(h=f.mesh_h, grading=f.mesh_grading, length=f.domain_length, depth=H,
-                       wall_friction=plate.wall_friction, tip_ratio=f.tip_refinement)
+                       wall_friction=plate.wall_friction, tip_ratio=f.tip_refinement, fine_length=f.fine_length)
     law = Law.from_scene(scene)
     D = prob.disc
 
@@ -256,7 +256,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         from .mesh import plow_grid
 
         mesh0 = prob.mesh
-        top = surface.MovingTop(*plow_grid(f.mesh_h, f.mesh_grading, f.domain_length, H, tip_ratio=f.tip_refinement),
+        top = surface.MovingTop(*plow_grid(f.mesh_h, f.mesh_grading, f.domain_length, H, tip_ratio=f.tip_refinement,
+                                           fine_length=f.fine_length),
                                 hinge=-1.0, h_max=scene.bed.spill_height / d)
         if not np.array_equal(top.p_ref, mesh0.p):  # pragma: no cover - the grid and the mesh share plow_grid
             raise SimulationError("fem: the moving top's grid does not match the plow mesh")

@@ -16,15 +16,16 @@ from __future__ import annotations
 import numpy as np
 
 from .discrete import Discretisation
-from .mesh import plow_mesh
+from .mesh import FINE_LENGTH, plow_mesh
 
 
 class PlowProblem:
     """Mesh, spaces, boundary dofs and loads of the plow (or retaining-wall) problem."""
 
     def __init__(self, h=0.05, grading=4.0, length=3.0, depth=1.5, wall_friction=0.0, mesh=None, toe_rule="plate",
-                 tip_ratio=8.0):
-        self.mesh = mesh if mesh is not None else plow_mesh(h, grading, length, depth, tip_ratio=tip_ratio)
+                 tip_ratio=8.0, fine_length=FINE_LENGTH):
+        self.mesh = mesh if mesh is not None else plow_mesh(h, grading, length, depth, tip_ratio=tip_ratio,
+                                                            fine_length=fine_length)
         self.h, self.length, self.depth = h, float(self.mesh.p[0].max()), float(-self.mesh.p[1].min())
         self.disc = D = Discretisation(self.mesh, intorder=4)
         self.wall_friction = float(wall_friction)

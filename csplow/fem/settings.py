@@ -11,6 +11,10 @@ SETTINGS: dict[str, Field] = {
                     "relative to the plate depth d", low=0.002, high=0.5),
     "mesh_grading": Field(float, 4.0, "", "ratio of the largest to the smallest element size "
                           "(elements grow geometrically away from the plate tip)", low=1.0, high=20.0),
+    "fine_length": Field(float, 1.8, "d", "how far ahead of the plate the mesh keeps its finest spacing mesh_h "
+                         "(beyond it the elements grow by 1.25 per cell to mesh_grading times mesh_h): the passive "
+                         "wedge and its band; a loose bed's flow reaches further (docs/localisation.md)",
+                         low=0.5, high=20.0),
     "domain_length": Field(float, 3.0, "d", "length of the domain ahead of the plate, in plate depths "
                            "(the passive wedge reaches about d/tan(theta_min) ~ 1.6 d; with the moving top's heap "
                            "the band is flatter and 4.5 d is needed)", low=1.0, high=20.0),
