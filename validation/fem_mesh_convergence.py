@@ -292,7 +292,7 @@ def convergence(rows, key, size="h"):
     if key == "delta_L_d":  # a period only where the force oscillates (else: crossings of a solver-level wander)
         ok = [r for r in ok if oscillates(r)]
     if key.startswith("band_width"):  # a width measured on too few steps does not stand for its level
-        ok = [r for r in ok if (band_width_coverage(r) or 1.0) >= COVERAGE_MIN]
+        ok = [r for r in ok if band_width_coverage(r) is None or band_width_coverage(r) >= COVERAGE_MIN]
     ok.sort(key=lambda r: -r[size])
     h = [r[size] for r in ok]
     q = [r[key] for r in ok]

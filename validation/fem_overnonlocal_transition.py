@@ -97,6 +97,7 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                                      0.05: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05-phi0",
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05-phi0b",
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05-phi0c",
+                                            "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05-phi0d",
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05"],
                                      # h = 0.035 d's Δt = h/16 is this Δt
                                      0.035: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0",
@@ -264,7 +265,8 @@ def measures(r):
         # the band width's error by the same batch means over the cycles as ⟨F⟩'s (steps where it was measured)
         wb = np.asarray(r["w_steps"], dtype=float)[w]
         ok = np.isfinite(wb)
-        out["band_width_se"] = analysis.mean_force_standard_error(x[w][ok], wb[ok], F_D=FD[ok])
+        out["band_width_se"] = (analysis.mean_force_standard_error(x[w][ok], wb[ok], F_D=FD[ok])
+                                if ok.sum() >= analysis.MIN_SAMPLES else None)
         out["delta_L_d_se"] = analysis.delta_L_standard_error(x[w], FD) if oscillates(r) else None
     except analysis.AnalysisError:
         out["sigma_F_se"] = out["F_mean_se"] = out["cycles"] = out["band_width_se"] = out["delta_L_d_se"] = None
@@ -298,8 +300,16 @@ def _delta_L_cell(r):
 
 def _width_cell(r):
     cov = r.get("band_width_coverage")
+    if r["band_width"] is None:
+        return "— (on no step)"
     return (f"{r['band_width']:.3f}" + (f" ± {r['band_width_se']:.3f}" if r.get("band_width_se") is not None else "")
             + (f" (on {100 * cov:.0f} % of the steps)" if cov is not None and cov < COVERAGE_MIN else ""))
+
+
+def _coverage(r):
+    """The share of the steps with a band width (1 for a run that does not record it)."""
+    cov = band_width_coverage(r)
+    return 1.0 if cov is None else cov
 
 
 def _stationary_cell(r):
@@ -351,9 +361,8 @@ def markdown(rows, meta, checks=()):
                  f"{_z(a, b, 'F_mean')} | {b['sigma_F'] / max(a['sigma_F'], 1e-12):.2f} | {_z(a, b, 'sigma_F')} | "
                  f"{dl} | {_z(a, b, 'delta_L_d')} | " + (
                      f"{b['band_width'] / a['band_width']:.2f} | {_z(a, b, 'band_width')} |"
-                     if min(band_width_coverage(a) or 1.0, band_width_coverage(b) or 1.0) >= COVERAGE_MIN else
-                     f"— (measured on {100 * (band_width_coverage(a) or 1.0):.0f} %, "
-                     f"{100 * (band_width_coverage(b) or 1.0):.0f} % of the steps) | — |"))
+                     if min(_coverage(a), _coverage(b)) >= COVERAGE_MIN and a["band_width"] and b["band_width"] else
+                     f"— (measured on {100 * _coverage(a):.0f} %, {100 * _coverage(b):.0f} % of the steps) | — |"))
     L += orders_markdown(rows)
     L += timestep_markdown(rows, checks)
     L += fixed_step_markdown(rows, checks)
