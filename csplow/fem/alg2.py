@@ -55,19 +55,30 @@ STALL_WINDOW, STALL_DROP = 2000, 0.01
 CHECK_EVERY, CHECK_CADENCES, DRIFT_SPAN, DRIFT_SCALE = 10, (1, 2, 5, 10), 10, 5.0
 
 
-def smooth_pressure_operator(D, mesh):
+class SmoothPressure:
     """The sparse map from the P1DG pressure dofs to the 'smooth' yield pressure at the quadrature points
     (nel nq x np_): element means of the pressure, averaged onto the vertices (each vertex the plain mean of
-    its elements'), interpolated linearly inside each element. One product per iteration, where the three
-    steps and scikit-fem's interpolation cost about 8 % of an ALG2 iteration on h = 0.05 d.
+    its elements'), interpolated linearly inside each element. Kept as its three sparse factors (3 entries per
+    row each), applied in turn: their product has some 50 entries per row and costs as much as the three steps
+    through scikit-fem's interpolation did.
 
     >>> from csplow.fem.mesh import rectangle_mesh
     >>> from csplow.fem.discrete import Discretisation
     >>> m = rectangle_mesh(4, 3); D = Discretisation(m)
-    >>> Y = smooth_pressure_operator(D, m)
+    >>> Y = SmoothPressure(D, m)
     >>> bool(np.allclose(Y @ np.full(D.np_, 2.0), 2.0))   # a uniform pressure stays uniform
     True
     """
+
+    def __init__(self, D, mesh):
+        self.factors = _smooth_pressure_factors(D, mesh)
+
+    def __matmul__(self, p):
+        mean, to_vertex, interp = self.factors
+        return interp @ (to_vertex @ (mean @ p))
+
+
+def _smooth_pressure_factors(D, mesh):
     from skfem import Basis, ElementTriP1
 
     nel, nq, nv = D.nel, D.nq, mesh.p.shape[1]
@@ -82,7 +93,7 @@ def smooth_pressure_operator(D, mesh):
     lam = np.stack([np.asarray(p1.basis[k][0]) for k in range(3)], axis=-1)  # (nel, nq, 3)
     cols = np.repeat(p1.element_dofs.T[:, None, :], nq, axis=1)
     interp = sp.csr_matrix((lam.ravel(), (np.repeat(np.arange(nel * nq), 3), cols.ravel())), shape=(nel * nq, nv))
-    return (interp @ (to_vertex @ mean)).tocsr()
+    return mean.tocsr(), to_vertex, interp
 
 
 def _reaction_rows(D, rows):
@@ -616,12 +627,12 @@ class ALG2:
     def _yield_pressure(self, p):
         """Pressure at the quadrature points for the yield stress: P1DG values ('p1'), element means
         ('p0') or vertex averages of the element means ('smooth', one precomputed operator:
-        :func:`smooth_pressure_operator`)."""
+        :class:`SmoothPressure`)."""
         D = self.pb.disc
         mode = self.pmode
         if mode == "smooth":
             if not hasattr(self, "_smooth_op"):
-                self._smooth_op = smooth_pressure_operator(D, self.pb.mesh)
+                self._smooth_op = SmoothPressure(D, self.pb.mesh)
             return (self._smooth_op @ p).reshape(D.nel, D.nq)
         pq = D.pressure(p)
         if mode == "p1":

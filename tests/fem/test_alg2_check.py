@@ -12,7 +12,7 @@ import pytest
 
 from csplow import load_scene
 from csplow.errors import InputError
-from csplow.fem.alg2 import ALG2, smooth_pressure_operator
+from csplow.fem.alg2 import ALG2, SmoothPressure
 from csplow.fem.law import Law
 from csplow.fem.problem import PlowProblem
 from csplow.fem.verification import solve_rankine_wall
@@ -37,7 +37,7 @@ def test_smooth_yield_pressure_is_the_vertex_average_interpolated(wall):
     cnt = np.bincount(m.t.ravel(), minlength=m.p.shape[1])
     pv = np.bincount(m.t.ravel(), weights=np.repeat(pe[None, :], 3, axis=0).ravel(), minlength=m.p.shape[1]) / cnt
     expected = np.asarray(Basis(m, ElementTriP1(), quadrature=D.ub.quadrature).interpolate(pv))
-    got = (smooth_pressure_operator(D, m) @ p).reshape(D.nel, D.nq)
+    got = (SmoothPressure(D, m) @ p).reshape(D.nel, D.nq)
     assert np.max(np.abs(got - expected)) < 1e-13 * np.max(np.abs(p))
 
 
