@@ -626,7 +626,7 @@ class ALG2:
 
     def _yield_pressure(self, p):
         """Pressure at the quadrature points for the yield stress: P1DG values ('p1'), element means
-        ('p0') or vertex averages of the element means ('smooth', one precomputed operator:
+        ('p0') or vertex averages of the element means ('smooth', three precomputed sparse factors:
         :class:`SmoothPressure`)."""
         D = self.pb.disc
         mode = self.pmode

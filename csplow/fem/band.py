@@ -10,8 +10,10 @@ import math
 
 import numpy as np
 
+from .mesh import FINE_LENGTH
+
 Z_LINE = -0.5  # half plate depth, in d
-X_MAX = 1.8  # the mesh's fine region ends at x = 1.8 d
+X_MAX = FINE_LENGTH  # the probe line's default end: where the default mesh's fine region ends
 _PROBES: dict = {}  # the probe matrices per line (z, x_max, n), and the mesh object they were built on
 
 
