@@ -320,3 +320,30 @@ def test_fem_filter_resolution_quick_measures_a_second_order_length_error():
     for name, mode in doc["modes"].items():
         assert all(r["applied_over_ell"] > 1.0 for r in mode["rows"]), name
         assert all(abs(o - 2.0) < 0.2 for o in mode["orders"]), (name, mode["orders"])
+
+
+def test_fem_band_profile_quick_reads_the_frames_as_the_study_probes_them():
+    """fem_band_profile.py --quick: one short run on h = 0.14 d. Its last field frame, read at the vertices and
+    interpolated linearly, matches the study's own P2 probe of the same step within 0.05 v (the P1 interpolant of a
+    P2 field whose speed falls by ~0.8 v over ~4 elements: h²|s''|/8 ≈ 0.03 v), and the mean profile's crossings
+    lie outwards in the order of their levels (90, 50, 10, 1 % of U_in: the speed falls monotonically across the
+    band)."""
+    start = time.time()
+    run_script("validation/fem_band_profile.py", "--quick")
+    doc = fresh_json(FIG / "fem_band_profile_quick.json", start)
+    (row,) = doc["runs"]
+    assert row["last_frame_travel_d"] == pytest.approx(0.25, abs=1e-9)
+    assert row["last_frame_vs_p2_max"] < 0.05
+    assert 0.5 < row["U_in"] < 1.2
+    assert row["x_90"] < row["x_50"] < row["x_10"] < row["x_01"]
+    assert (FIG / "fem_band_profile_quick.png").stat().st_mtime >= start - 1.0
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--run", "no-folder", "--tag", "t"], "allowed is LABEL=FOLDER"),
+    (["--run", "a=/no/such/run", "--tag", "t"], "no fem_fields.xdmf"),
+    (["--quick", "--from", "1.5"], "--from 1.5"),
+])
+def test_fem_band_profile_refuses_bad_input_and_writes_nothing(args, words):
+    refused_with("validation/fem_band_profile.py", *args, words=words)
+    assert not list(FIG.glob("fem_band_profile_t.*"))
