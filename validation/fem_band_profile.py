@@ -107,10 +107,12 @@ def profile(label, folder, start=0.5):
            **crossings(xs, mean)}
     bw = band_width(xs, mean, 90.0)
     row["w_x"] = bw["w_x"]
+    lo, hi = np.nanquantile(S, 0.1, axis=0), np.nanquantile(S, 0.9, axis=0)
+    row["spread"] = float(np.nanmean(hi - lo))
     thetas = [st["theta"] for st in steps[len(steps) // 2:] if st.get("theta") is not None]
     row["theta_deg"] = float(np.mean(thetas)) if thetas else None
     row["w"] = bw["w_x"] * math.sin(math.radians(row["theta_deg"])) if thetas else None
-    return row, xs, mean, np.nanquantile(S, 0.1, axis=0), np.nanquantile(S, 0.9, axis=0), fr
+    return row, xs, mean, lo, hi, fr
 
 
 def fmt(v, spec=".3f"):
@@ -121,7 +123,8 @@ def write(tag, rows, curves, command):
     """docs/figures/fem_band_profile_<tag>.{csv,md,png,json}, each written aside and moved in place at the end."""
     FIG.mkdir(parents=True, exist_ok=True)
     base = FIG / f"fem_band_profile_{tag}"
-    tmp = {ext: base.with_suffix(f".{ext}.part") for ext in ("csv", "md", "png", "json")}
+    # names of their own, not with_suffix: a tag may hold a point (dtfix0.0021875)
+    tmp = {ext: Path(f"{base}.{ext}.part") for ext in ("csv", "md", "png", "json")}
     tmp["json"].write_text(json.dumps({"command": command, "runs": rows}, indent=1))
     xs = curves[0][0]
     cols = [xs] + [c for _, m, lo, hi in curves for c in (m, lo, hi)]
@@ -131,11 +134,15 @@ def write(tag, rows, curves, command):
              "travel; x in d from the plate; U_in the wedge's speed; x_NN the outermost x where the mean profile "
              "falls to NN % of U_in; w_x = x_10 − x_90 of the mean profile, w = w_x sin θ (θ the record's mean band "
              "angle over the second half).", "",
-             "| run | frames | U_in | x_90 | x_50 | x_10 | x_01 | w_x | θ [°] | w |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "The change: the mean profile's rms and largest difference from the run in the row above (in v), beside "
+             "the frames' own spread (the mean over x of the 10–90 % range).", "",
+             "| run | frames | U_in | x_90 | x_50 | x_10 | x_01 | w_x | θ [°] | w | change rms, max | frames' spread |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        change = f"{fmt(r['change_rms'])}, {fmt(r['change_max'])}" if "change_rms" in r else "—"
         lines.append(f"| {r['run']} | {r['frames']} | {fmt(r['U_in'])} | {fmt(r['x_90'])} | {fmt(r['x_50'])} | "
                      f"{fmt(r['x_10'])} | {fmt(r['x_01'])} | {fmt(r['w_x'])} | {fmt(r['theta_deg'], '.1f')} | "
-                     f"{fmt(r['w'])} |")
+                     f"{fmt(r['w'])} | {change} | {fmt(r['spread'])} |")
     tmp["md"].write_text("\n".join(lines) + "\n")
     import matplotlib
     matplotlib.use("Agg")
@@ -159,7 +166,7 @@ def write(tag, rows, curves, command):
     fig.savefig(tmp["png"], dpi=150, format="png")
     plt.close(fig)
     for ext, p in tmp.items():
-        p.replace(base.with_suffix(f".{ext}"))
+        p.replace(Path(f"{base}.{ext}"))
     return base
 
 
@@ -226,6 +233,9 @@ def main(argv=None):
                 xp, sp = probe
                 row["last_frame_vs_p2_max"] = float(np.nanmax(np.abs(np.interp(xp, xs, fr[-1][1]) - sp)))
                 row["last_frame_travel_d"] = fr[-1][0]
+            if curves:  # the change from the run before (a level coarser, in a refinement series)
+                dm = mean - np.interp(xs, curves[-1][0], curves[-1][1])
+                row["change_rms"], row["change_max"] = float(np.sqrt(np.nanmean(dm ** 2))), float(np.nanmax(np.abs(dm)))
             rows.append(row)
             curves.append((xs, mean, lo, hi))
         base = write("quick" if a.quick else a.tag, rows, curves, command)

@@ -90,8 +90,8 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                            0.035: ["onl-m2-local-l0.05-muscl-dt0.0625-h0.035"]},
                   # one small Δt on every level (K φ0 γ̇ Δt ≤ 0.08 in the band): the transition without the time
                   # step's error
-                  # (φ0 = 0.58 on h = 0.07 and 0.05 d: the runs again with the probe line to 2.9 d, -phi0d and -phi0e,
-                  # where the first ones measured the loose band on a fifth of the steps)
+                  # (φ0 = 0.58: the runs again with the probe line to 2.9 d, -h0.07-phi0d, -h0.05-phi0e and
+                  # -h0.035-phi0e, where the first ones measured the loose band on a fifth of the steps)
                   fixed(0.0021875): {0.07: [("onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0", (0.61, 0.62)),
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0d",
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0b",
@@ -104,7 +104,7 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05"],
                                      # h = 0.035 d's Δt = h/16 is this Δt
                                      0.035: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0",
-                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0b",
+                                             "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0e",
                                              "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0c",
                                              "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0d",
                                              "onl-m2-local-l0.05-muscl-dt0.0625-h0.035"]},
