@@ -204,3 +204,28 @@ def test_fem_seeded_band_quick_lets_the_seeded_band_go():
     assert seeded["dense_share_start"] < uniform["dense_share_start"]
     assert seeded["front_early"]["co_moving_share"] > 0.5
     assert seeded["front_all"]["stationary_fraction_resolved"] < 0.5
+
+
+def test_replicate_spread_weighs_the_changes_between_identical_runs():
+    """fem_overnonlocal_transition.replicate_spread: its docstring's example (three changes of two errors each:
+    rms t = 2), and on the stored replicates (the loose bed run twice on each of three levels, differing only in
+    round-off) the changes' t are those of the two runs' own numbers, Δq/√(SE₁² + SE₂²), to 1e-12, and their rms
+    lies inside its own χ² interval."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, "-m", "doctest", "validation/fem_overnonlocal_transition.py",
+                           "validation/fem_band_profile.py"], cwd=ROOT, env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    sys.path.insert(0, str(ROOT / "validation"))
+    try:
+        import fem_overnonlocal_transition as ot
+    finally:
+        sys.path.pop(0)
+    pairs = ot.replicate_pairs("muscl", ot.fixed(0.0021875))
+    assert [(a["h"], a["phi0"]) for a, _ in pairs] == [(0.07, 0.58), (0.05, 0.58), (0.035, 0.58)]
+    spread = ot.replicate_spread(pairs)
+    a, b = pairs[0]
+    t0 = (b["F_mean"] - a["F_mean"]) / math.hypot(a["F_mean_se"], b["F_mean_se"])
+    assert spread["t"][0] == pytest.approx(t0, abs=1e-12)
+    lo, hi = spread["rms_t_95"]
+    assert spread["n"] == 9 and lo < spread["rms_t"] < hi

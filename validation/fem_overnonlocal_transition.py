@@ -115,6 +115,15 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                                     0.025: ["onl-m2-local-l0.05-muscl-dtfix0.004375-h0.025"]}},
         # the exponential dilatancy step (fem.dilatancy_step): the time step's share that is the implicit rule's
         "muscl-exponential": {0.25: {0.05: ["onl-m2-local-l0.05-muscl-exp-h0.05"]}}}
+# Replicates: pairs of studies with the same settings whose runs at (h, φ0) differ only in round-off (the second
+# run of each pair was made after ALG2's operators changed at the 1e-7 level, with a longer probe line, which is read
+# after each step and never fed back): the march's own path sensitivity against the batch-means errors
+REPLICATES = {"muscl": {fixed(0.0021875): [
+    (0.07, 0.58, "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.07-phi0d"),
+    (0.05, 0.58, "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05-phi0b", "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.05-phi0e"),
+    (0.035, 0.58, "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0b",
+     "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0e")]}}
+REPLICATED = ("F_mean", "sigma_F", "delta_L_d")
 # at φ0 = 0.63: the plate speed (2 and 8 cm/s on the paper's 8 cm plate at its Froude number) and the time step
 # (Δt/h, or fixed(Δt in d/v) for one Δt on every level)
 CHECKS = {"upwind": [("v = 4.5 mm/s", "onl-m2-local-l0.05-v0.0045", {"plate.speed": 0.0045}, DT_PER_H),
@@ -236,6 +245,70 @@ def check_runs(transport="upwind", time=DT_PER_H):
             for r in _study_rows(tag, _want(transport, **changes), c)]
 
 
+def replicate_pairs(transport="upwind", time=DT_PER_H):
+    """The measures of each pair of ``REPLICATES[transport][time]``: [(first, second), ...]."""
+    out = []
+    for h, phi0, *tags in REPLICATES.get(transport, {}).get(time, []):
+        pair = [[r for r in _study_rows(t, _want(transport), time, h) if r["phi0"] == phi0] for t in tags]
+        if not all(pair):
+            raise variant_runs.Refused(f"replicate at h = {h:g} d, φ0 = {phi0:g}: {tags} do not both hold that run")
+        out.append(tuple(measures(rs[0]) for rs in pair))
+    return out
+
+
+def replicate_spread(pairs):
+    """The replicates' changes in their combined batch-means errors, t = Δq / √(SE₁² + SE₂²), for ``REPLICATED``:
+    if the errors held the run-to-run spread, t would scatter as a unit normal, so the rms of the t over n pairs
+    and quantities is the factor by which the errors understate it, with a 95 % interval from χ²_n; and the
+    two-sided p-value of χ²_n = Σ t² against 1.
+
+    >>> a = {"F_mean": 1.0, "F_mean_se": 0.1, "sigma_F": 0.1, "sigma_F_se": 0.01, "delta_L_d": 0.2, "delta_L_d_se": 0.1}
+    >>> b = {"F_mean": 1.2, "F_mean_se": 0.0, "sigma_F": 0.12, "sigma_F_se": 0.0, "delta_L_d": 0.4, "delta_L_d_se": 0.0}
+    >>> r = replicate_spread([(a, b)])
+    >>> [round(t, 6) for t in r["t"]], round(r["rms_t"], 6), r["n"]
+    ([2.0, 2.0, 2.0], 2.0, 3)
+    """
+    from scipy.stats import chi2
+
+    ts = []
+    for a, b in pairs:
+        for k in REPLICATED:
+            se = [a.get(f"{k}_se"), b.get(f"{k}_se")]
+            if a.get(k) is not None and b.get(k) is not None and None not in se and se[0] ** 2 + se[1] ** 2 > 0:
+                ts.append((b[k] - a[k]) / math.sqrt(se[0] ** 2 + se[1] ** 2))
+    n = len(ts)
+    if n == 0:
+        return {"t": [], "n": 0, "rms_t": None, "rms_t_95": None, "p": None}
+    q = float(np.sum(np.square(ts)))
+    return {"t": ts, "n": n, "rms_t": math.sqrt(q / n),
+            "rms_t_95": [math.sqrt(q / chi2.ppf(0.975, n)), math.sqrt(q / chi2.ppf(0.025, n))],
+            "p": float(2 * min(chi2.sf(q, n), chi2.cdf(q, n)))}
+
+
+def replicates_markdown(pairs):
+    if not pairs:
+        return []
+    L = ["", "Replicates: the same run twice, differing only in round-off (ALG2's operators at 1e-7, a probe line read "
+         "after each step); t = the change in the two runs' combined batch-means errors:", "",
+         "| h/d | φ0 | runs | ⟨F⟩ | t | σ_F | t | ΔL/d | t |", "|---|---|---|---|---|---|---|---|---|"]
+    spread = replicate_spread(pairs)
+    ts = iter(spread["t"])
+    for a, b in pairs:
+        cells = []
+        for k, spec in zip(REPLICATED, (".3f", ".4f", ".2f")):
+            ok = a.get(k) is not None and b.get(k) is not None and a.get(f"{k}_se") is not None and b.get(f"{k}_se") is not None
+            cells.append(f"{_f(a.get(k), spec)} → {_f(b.get(k), spec)} | " + (f"{next(ts):+.1f}" if ok else "—"))
+        tags = [r["reused_from"].split(" (")[0].replace("fem_mesh_convergence_", "").replace(".json", "") for r in (a, b)]
+        L.append(f"| {a['h']:g} | {a['phi0']:g} | {tags[0]} → {tags[1]} | " + " | ".join(cells) + " |")
+    if spread["n"]:
+        lo, hi = spread["rms_t_95"]
+        L += ["", f"Over the {spread['n']} changes the rms of t is {spread['rms_t']:.2f} (95 % interval {lo:.2f}–{hi:.2f}; "
+              f"χ² against unit errors p = {spread['p']:.3f}): the batch-means errors of one window understate the "
+              f"spread between runs by that factor, and a change between levels is beyond the march's path "
+              f"sensitivity only where its t exceeds about 2 × {spread['rms_t']:.2f} = {2 * spread['rms_t']:.1f}."]
+    return L
+
+
 def quick_runs(transport="upwind", time=DT_PER_H):
     return [one("paper-bulk", p, QUICK["h"], "filtered", ELL, DISTANCE, _time_step_of(time, QUICK["h"]), QUICK["steps"], 4,
                 "fixed", {**PLATE, **_law(transport)}) for p in QUICK["phi0"]]
@@ -279,6 +352,11 @@ def measures(r):
     out["wedge"] = wedge_cycle(r["phi0"])
     out["record"] = {"x_d": r["x_d"], "F": r["F"], "theta_deg": r["theta_deg"]}
     return out
+
+
+def _no_record(r):
+    """A run's measures without its force record (kept once, in ``rows``)."""
+    return {k: v for k, v in r.items() if k != "record"}
 
 
 def _f(v, fmt):
@@ -331,7 +409,7 @@ def _z(a, b, key):
     return "—" if t is None else f"{abs(t):.1f} ({pv:.2f})"
 
 
-def markdown(rows, meta, checks=()):
+def markdown(rows, meta, checks=(), replicates=()):
     L = [f"The over-nonlocal transition ({meta['mode']} mode, `{meta['command']}`): the paper's law on the 16-grain "
          f"plate, μ_eff of {M:g} φ̄ − {M - 1:g} φ with ℓ = {ELL:g} d, tan ψ on φ, "
          f"{scheme_label(meta.get('transport', 'upwind'))}, fixed top, {time_label(_meta_time(meta))}, "
@@ -366,6 +444,7 @@ def markdown(rows, meta, checks=()):
                      f"{b['band_width'] / a['band_width']:.2f} | {_z(a, b, 'band_width')} |"
                      if min(_coverage(a), _coverage(b)) >= COVERAGE_MIN and a["band_width"] and b["band_width"] else
                      f"— (measured on {100 * _coverage(a):.0f} %, {100 * _coverage(b):.0f} % of the steps) | — |"))
+    L += replicates_markdown(replicates)
     L += orders_markdown(rows)
     L += timestep_markdown(rows, checks)
     L += fixed_step_markdown(rows, checks)
@@ -669,6 +748,7 @@ def main(argv=None):
                 raise InputError(f"run at φ0 = {failed[0]['phi0']} failed: {failed[0]['error']}")
             rows = [measures(r) for r in runs]
             checks = [] if a.quick else [measures(r) for r in check_runs(a.transport, time_)]
+            replicates = [] if a.quick else replicate_pairs(a.transport, time_)
             base = REFERENCE.get(a.transport)
             reference = None if a.quick or base is None or not checks else {
                 "transport": base, "rows": [measures(r) for r in stored_runs(base) if r["h"] in {c["h"] for c in checks}],
@@ -679,12 +759,13 @@ def main(argv=None):
                             "filter_length": ELL, "filter_weight": M, "distance_d": DISTANCE, "dt_per_h": None if a.time_step is not None else a.dt_per_h,
                             "time_step_d": a.time_step,
                             "wall_s": time.perf_counter() - t0, "started_utc": started},
-                   "rows": rows, "checks": checks, **({"reference": reference} if reference else {})}
+                   "rows": rows, "checks": checks, "replicates": [[_no_record(r) for r in p] for p in replicates],
+                   **({"reference": reference} if reference else {})}
     except (variant_runs.Refused, InputError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     rows = doc["rows"]
-    md = markdown(rows, doc["meta"], doc.get("checks", []))
+    md = markdown(rows, doc["meta"], doc.get("checks", []), doc.get("replicates", []))
     ref = doc.get("reference")
     if ref:
         md += "\n".join(["", "", f"The same levels with the {scheme_label(ref['transport'])} (implicit dilatancy step), "
