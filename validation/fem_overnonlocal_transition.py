@@ -25,7 +25,9 @@ on three or more; --dt-per-h 0.125 or 0.0625: ..._dt0.125.* or ..._dt0.0625.*, t
 instead of h/4; --transport muscl --time-step 0.0021875: ..._dtfix0.0021875.*, the runs made with one Δt = 0.0021875 d/v
 on every level (the dilatancy's implicit factor K φ0 γ̇ Δt ≤ 0.08 in the band); --transport muscl-exponential: ..._muscl-exponential.*, the runs made with the exponential dilatancy
 step, fem.dilatancy_step = "exponential", whose time-step figure draws the implicit step's runs on the same levels
-dashed). Changes between levels are weighed by Welch's t on the runs' load–release cycles, and ΔL carries
+dashed). At Δt = 0.0021875 d/v the table also weighs ``REPLICATES``, runs made twice with the same settings
+(round-off apart): the rms of their changes in their own errors is the factor by which a window's batch-means
+errors understate the march's run-to-run spread. Changes between levels are weighed by Welch's t on the runs' load–release cycles, and ΔL carries
 the error of the mean spacing between events, because a 3 d window holds only two to seven events. At Δt = h/4 the
 table also gives the time-step convergence at φ0 = 0.63 on each level run at more than one Δt (the ``CHECKS``), and
 ..._timestep.png draws σ_F, ΔL and ⟨F⟩ there against Δt, one line per level.
@@ -257,6 +259,14 @@ def replicate_pairs(transport="upwind", time=DT_PER_H):
     return out
 
 
+def _replicate_t(a, b, key):
+    """(b − a) of ``key`` in the two runs' combined standard errors; None where either is undefined or both are 0."""
+    se = [a.get(f"{key}_se"), b.get(f"{key}_se")]
+    if a.get(key) is None or b.get(key) is None or None in se or se[0] ** 2 + se[1] ** 2 == 0:
+        return None
+    return (b[key] - a[key]) / math.sqrt(se[0] ** 2 + se[1] ** 2)
+
+
 def replicate_spread(pairs):
     """The replicates' changes in their combined batch-means errors, t = Δq / √(SE₁² + SE₂²), for ``REPLICATED``:
     if the errors held the run-to-run spread, t would scatter as a unit normal, so the rms of the t over n pairs
@@ -271,12 +281,7 @@ def replicate_spread(pairs):
     """
     from scipy.stats import chi2
 
-    ts = []
-    for a, b in pairs:
-        for k in REPLICATED:
-            se = [a.get(f"{k}_se"), b.get(f"{k}_se")]
-            if a.get(k) is not None and b.get(k) is not None and None not in se and se[0] ** 2 + se[1] ** 2 > 0:
-                ts.append((b[k] - a[k]) / math.sqrt(se[0] ** 2 + se[1] ** 2))
+    ts = [t for a, b in pairs for k in REPLICATED if (t := _replicate_t(a, b, k)) is not None]
     n = len(ts)
     if n == 0:
         return {"t": [], "n": 0, "rms_t": None, "rms_t_95": None, "p": None}
@@ -293,12 +298,9 @@ def replicates_markdown(pairs):
          "after each step); t = the change in the two runs' combined batch-means errors:", "",
          "| h/d | φ0 | runs | ⟨F⟩ | t | σ_F | t | ΔL/d | t |", "|---|---|---|---|---|---|---|---|---|"]
     spread = replicate_spread(pairs)
-    ts = iter(spread["t"])
     for a, b in pairs:
-        cells = []
-        for k, spec in zip(REPLICATED, (".3f", ".4f", ".2f")):
-            ok = a.get(k) is not None and b.get(k) is not None and a.get(f"{k}_se") is not None and b.get(f"{k}_se") is not None
-            cells.append(f"{_f(a.get(k), spec)} → {_f(b.get(k), spec)} | " + (f"{next(ts):+.1f}" if ok else "—"))
+        cells = [f"{_f(a.get(k), spec)} → {_f(b.get(k), spec)} | {_f(_replicate_t(a, b, k), '+.1f')}"
+                 for k, spec in zip(REPLICATED, (".3f", ".4f", ".2f"))]
         tags = [r["reused_from"].split(" (")[0].replace("fem_mesh_convergence_", "").replace(".json", "") for r in (a, b)]
         L.append(f"| {a['h']:g} | {a['phi0']:g} | {tags[0]} → {tags[1]} | " + " | ".join(cells) + " |")
     if spread["n"]:
