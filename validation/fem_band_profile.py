@@ -109,7 +109,8 @@ def profile(label, folder, start=0.5):
     row["w_x"] = bw["w_x"]
     lo, hi = np.nanquantile(S, 0.1, axis=0), np.nanquantile(S, 0.9, axis=0)
     row["spread"] = float(np.nanmean(hi - lo))
-    thetas = [st["theta"] for st in steps[len(steps) // 2:] if st.get("theta") is not None]
+    # the record's steps are equal in travel, so the same share of them is the same travel
+    thetas = [st["theta"] for st in steps[int(start * len(steps)):] if st.get("theta") is not None]
     row["theta_deg"] = float(np.mean(thetas)) if thetas else None
     row["w"] = bw["w_x"] * math.sin(math.radians(row["theta_deg"])) if thetas else None
     return row, xs, mean, lo, hi, fr
