@@ -78,16 +78,17 @@ def frames(folder, d, v, z=Z_LINE, n=N_PROBE):
 
 
 def crossings(xs, s):
-    """The wedge's speed U_in (csplow.fem.band.band_width's) and the outermost x where s falls to each of
-    LEVELS × U_in (NaN where it does not on the line).
+    """The wedge's speed U_in and the horizontal 90–10 % width w_x (csplow.fem.band.band_width's) and the outermost
+    x where s falls to each of LEVELS × U_in (NaN where it does not on the line).
 
     >>> xs = np.linspace(0.0, 2.0, 201)
     >>> c = crossings(xs, np.clip(1.5 - xs, 0.0, 1.0))
     >>> round(c["U_in"], 6), round(c["x_50"], 6), round(c["x_10"], 6)
     (1.0, 1.0, 1.4)
     """
-    U = band_width(xs, s, 90.0)["U_in"]
-    out = {"U_in": U}
+    bw = band_width(xs, s, 90.0)
+    U = bw["U_in"]
+    out = {"U_in": U, "w_x": bw["w_x"]}
     for f in LEVELS:
         out[f"x_{round(100 * f):02d}"] = resolved_front(xs, s, f * U) if math.isfinite(U) else math.nan
     return out
@@ -105,14 +106,12 @@ def profile(label, folder, start=0.5):
     mean = np.nanmean(S, axis=0)
     row = {"run": label, "folder": str(folder), "frames": len(keep), "travel_d": last, "from_d": start * last,
            **crossings(xs, mean)}
-    bw = band_width(xs, mean, 90.0)
-    row["w_x"] = bw["w_x"]
     lo, hi = np.nanquantile(S, 0.1, axis=0), np.nanquantile(S, 0.9, axis=0)
     row["spread"] = float(np.nanmean(hi - lo))
     # the record's steps are equal in travel, so the same share of them is the same travel
     thetas = [st["theta"] for st in steps[int(start * len(steps)):] if st.get("theta") is not None]
     row["theta_deg"] = float(np.mean(thetas)) if thetas else None
-    row["w"] = bw["w_x"] * math.sin(math.radians(row["theta_deg"])) if thetas else None
+    row["w"] = row["w_x"] * math.sin(math.radians(row["theta_deg"])) if thetas else None
     return row, xs, mean, lo, hi, fr
 
 
@@ -120,7 +119,7 @@ def fmt(v, spec=".3f"):
     return "—" if v is None or not math.isfinite(v) else format(v, spec)
 
 
-def write(tag, rows, curves, command):
+def write(tag, rows, curves, command, start):
     """docs/figures/fem_band_profile_<tag>.{csv,md,png,json}, each written aside and moved in place at the end."""
     FIG.mkdir(parents=True, exist_ok=True)
     base = FIG / f"fem_band_profile_{tag}"
@@ -131,10 +130,10 @@ def write(tag, rows, curves, command):
     cols = [xs] + [c for _, m, lo, hi in curves for c in (m, lo, hi)]
     head = ["x_d"] + [f"{r['run']}_{q}" for r in rows for q in ("mean", "p10", "p90")]
     np.savetxt(tmp["csv"], np.column_stack(cols), delimiter=",", header=",".join(head), comments="", fmt="%.5g")
-    lines = [f"The lab speed s/v along z = −d/2 (`{command}`), mean over each run's field frames from half its "
-             "travel; x in d from the plate; U_in the wedge's speed; x_NN the outermost x where the mean profile "
+    lines = [f"The lab speed s/v along z = −d/2 (`{command}`), mean over each run's field frames from {start:g} of "
+             "its travel; x in d from the plate; U_in the wedge's speed; x_NN the outermost x where the mean profile "
              "falls to NN % of U_in; w_x = x_10 − x_90 of the mean profile, w = w_x sin θ (θ the record's mean band "
-             "angle over the second half).", "",
+             "angle over the same travel).", "",
              "The change: the mean profile's rms and largest difference from the run in the row above (in v), beside "
              "the frames' own spread (the mean over x of the 10–90 % range).", "",
              "| run | frames | U_in | x_90 | x_50 | x_10 | x_01 | w_x | θ [°] | w | change rms, max | frames' spread |",
@@ -161,7 +160,7 @@ def write(tag, rows, curves, command):
         a.axhline(0.1 * rows[0]["U_in"], color="0.6", lw=0.6, ls=":")
         a.axhline(0.9 * rows[0]["U_in"], color="0.6", lw=0.6, ls=":")
     ax[0].legend(fontsize=8)
-    ax[0].set_title("mean over the second half (band: 10–90 % of frames)", fontsize=9)
+    ax[0].set_title(f"mean over the frames from {start:g} of the travel (band: 10–90 % of them)", fontsize=9)
     ax[1].set_title("the same, log scale: where the flow ends", fontsize=9)
     fig.tight_layout()
     fig.savefig(tmp["png"], dpi=150, format="png")
@@ -227,10 +226,9 @@ def main(argv=None):
         rows, curves = [], []
         for label, folder in runs:
             row, xs, mean, lo, hi, fr = profile(label, folder, a.start)
-            if a.quick:
-                row["folder"] = None
             if probe is not None:
                 # the vertex interpolant against the study's P2 probe of the last step, on the common range
+                row["folder"] = None
                 xp, sp = probe
                 row["last_frame_vs_p2_max"] = float(np.nanmax(np.abs(np.interp(xp, xs, fr[-1][1]) - sp)))
                 row["last_frame_travel_d"] = fr[-1][0]
@@ -239,7 +237,7 @@ def main(argv=None):
                 row["change_rms"], row["change_max"] = float(np.sqrt(np.nanmean(dm ** 2))), float(np.nanmax(np.abs(dm)))
             rows.append(row)
             curves.append((xs, mean, lo, hi))
-        base = write("quick" if a.quick else a.tag, rows, curves, command)
+        base = write("quick" if a.quick else a.tag, rows, curves, command, a.start)
     for r in rows:
         print(f"{r['run']}: {r['frames']} frames, U_in {fmt(r['U_in'])}, x_90 {fmt(r['x_90'])}, x_10 {fmt(r['x_10'])}, "
               f"x_01 {fmt(r['x_01'])}, w {fmt(r['w'])} d")
