@@ -347,3 +347,36 @@ def test_fem_band_profile_quick_reads_the_frames_as_the_study_probes_them():
 def test_fem_band_profile_refuses_bad_input_and_writes_nothing(args, words):
     refused_with("validation/fem_band_profile.py", *args, words=words)
     assert not list(FIG.glob("fem_band_profile_t.*"))
+
+
+def test_fem_first_solve_quick_splits_the_plate_force_along_its_depth():
+    """fem_first_solve.py --quick: the first solve on h = 0.14 and 0.1 d. The plate load from the surface down,
+    F(z), sums the force's own rows, so at the tip it is F0 to round-off; the bed pushes the plate at every depth
+    (a passive pressure growing with depth), so F(z) grows monotonically downwards (to 1e-3 F0, the P2
+    reaction's interpolation between vertices); and its splitting rule, the docstring's example (a uniform
+    traction on two P2 edges), is exact."""
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, "-m", "doctest", "-v", "validation/fem_first_solve.py"], cwd=ROOT,
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "load_from_surface" in proc.stdout, proc.stdout[-3000:]
+    start = time.time()
+    run_script("validation/fem_first_solve.py", "--quick")
+    doc = fresh_json(FIG / "fem_first_solve_quick.json", start)
+    assert [r["h"] for r in doc["runs"]] == [0.14, 0.1]
+    for r in doc["runs"]:
+        assert r["error"] is None, r["error"]
+        assert doc["meta"]["z_cuts"][-1] == -1.0
+        assert r["load"][-1] == pytest.approx(r["F0"], rel=1e-12)
+        assert all(b >= a - 1e-3 * r["F0"] for a, b in zip([0.0, *r["load"]], r["load"])), r["load"]
+    assert (FIG / "fem_first_solve_quick.png").stat().st_mtime >= start - 1.0
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--levels", "0.1"], "at least two"),
+    (["--quick", "--set", "fem.tolerance=1e-4"], "--tag"),
+    (["--quick", "--time-step", "0"], "must be > 0"),
+    (["--quick", "--set", "fem.nosuchkey=1", "--tag", "t"], "fem.nosuchkey"),
+])
+def test_fem_first_solve_refuses_bad_input_and_writes_nothing(args, words):
+    refused_with("validation/fem_first_solve.py", *args, words=words)
+    assert not list(FIG.glob("fem_first_solve_t.*"))
