@@ -10,9 +10,9 @@ plate its load lies: the plate's load from the surface down to depth z,
 
 linear between the vertices (the reaction of a P2 vertex dof is the traction weighted over its two edges, so
 the half split is exact for a traction symmetric about it). F(−1) = F0: the force sums the same rows (the
-toe's dof, whose support reaches the floor, is in neither; csplow.fem.problem). Observed orders (Richardson, fem_mesh_convergence.observed_order) on successive
-triples of levels, for F0 and for each F(z): a load that converges above a depth and not below it places the
-mesh's error.
+toe's dof, whose support reaches the floor, is in neither; csplow.fem.problem). Observed orders (Richardson,
+fem_mesh_convergence.observed_order) on successive triples of levels, for F0 and for each F(z): a load that
+converges above a depth and not below it places the mesh's error.
 
     python validation/fem_first_solve.py [--quick] [--levels 0.1 0.07 0.05 0.035 0.025] [--phi0 0.58 0.61 0.63]
         [--laws filtered local] [--filter-length 0.05] [--time-step 0.0021875 [2e-05 ...]] [--set KEY=VALUE]
@@ -43,6 +43,7 @@ from fem_mesh_convergence import LAWS, observed_order, scene_for  # beside this 
 FIG = Path(__file__).resolve().parents[1] / "docs" / "figures"
 STUDY = {"fem.filter_weight": 2.0, "fem.filter_dilatancy": "local", "plate.depth": 0.004096, "plate.speed": 0.009,
          "fem.tolerance": 5e-4, "fem.anderson": 5, "fem.max_iterations": 20000, "fem.transport": "muscl"}
+FILTER_KEYS = ("fem.filter_weight", "fem.filter_dilatancy")  # STUDY's, which only the filtered law takes
 DISTANCE_D = 6.0  # the studies' drag, which sets the domain's length ahead of the plate
 Z_CUTS = (-0.25, -0.5, -0.75, -0.9, -0.95, -1.0)  # depths (d) of the plate load F(z)
 LEVELS = (0.1, 0.07, 0.05, 0.035, 0.025)
@@ -76,11 +77,18 @@ def load_from_surface(z_dof, R, cuts=Z_CUTS):
     return np.interp(-np.asarray(cuts, dtype=float), -np.asarray(zv), np.asarray(Fv))
 
 
+def level_scene(phi0, h, law, ell, dt, overrides):
+    """The scene of one level: STUDY's filter settings only for the filtered law."""
+    if law != "filtered":
+        overrides = {k: v for k, v in overrides.items() if k not in FILTER_KEYS}
+    return scene_for("paper-bulk", phi0, h, law, ell, DISTANCE_D, dt, max_steps=1, overrides=overrides)
+
+
 def first_solve(phi0, h, law, ell, dt, overrides):
     """One level: the first step's solve of the uniform bed; F0, F(z) at Z_CUTS, its iterations and cost."""
     from csplow.fem import run
 
-    sc = scene_for("paper-bulk", phi0, h, law, ell, DISTANCE_D, dt, max_steps=1, overrides=overrides)
+    sc = level_scene(phi0, h, law, ell, dt, overrides)
     mat, plate = sc.material, sc.plate
     unit = mat.grain_density * sc.bed.gravity * plate.depth**2 * plate.width / sc.force_scale  # ρ_s g d² → ρgWd²
     got = {}
@@ -218,6 +226,11 @@ def main(argv=None):
         f" --set {kv}" for kv in a.overrides) + (f" --tag {a.tag}" if a.tag else "")
     stem = FIG / ("fem_first_solve" + ("_quick" if a.quick else "") + (f"_{a.tag}" if a.tag else ""))
     cases = [(law, p, dt, h) for law in a.laws for p in phis for dt in a.time_step for h in levels]
+    try:  # every case's scene checked before the first solve, so that a bad value costs nothing
+        for law, p, dt, h in cases:
+            level_scene(p, h, law, a.filter_length, dt, overrides)
+    except InputError as exc:
+        ap.error(str(exc))
     try:
         from tqdm import tqdm
 
@@ -235,9 +248,9 @@ def main(argv=None):
     for suffix, write in ((".json", lambda p: p.write_text(json.dumps({"meta": meta, "runs": rows, "convergence": conv},
                                                                       indent=1, default=lambda o: None))),
                           (".md", lambda p: p.write_text(text)), (".png", lambda p: figure(conv, p))):
-        tmp = stem.with_name(stem.name + ".tmp" + suffix)
+        tmp = stem.with_name(stem.name + ".tmp" + suffix)  # a tag may hold dots: names are joined, not suffixed
         write(tmp)
-        tmp.replace(stem.with_suffix(suffix))
+        tmp.replace(stem.with_name(stem.name + suffix))
     print(text)
     failed = [r for r in rows if r["error"]]
     if failed:
