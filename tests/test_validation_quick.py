@@ -353,8 +353,8 @@ def test_fem_first_solve_quick_splits_the_plate_force_along_its_depth():
     """fem_first_solve.py --quick: the first solve on h = 0.14 and 0.1 d. The plate load from the surface down,
     F(z), sums the force's own rows, so at the tip it is F0 to round-off; the bed pushes the plate at every depth
     (a passive pressure growing with depth), so F(z) grows monotonically downwards (to 1e-3 F0, the P2
-    reaction's interpolation between vertices); and its splitting rule, the docstring's example (a uniform
-    traction on two P2 edges), is exact."""
+    reaction's interpolation between vertices); its splitting rule, the docstring's example (a uniform
+    traction on two P2 edges), is exact; and --compare tabulates the stored study's F0 as it was written."""
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.run([sys.executable, "-m", "doctest", "-v", "validation/fem_first_solve.py"], cwd=ROOT,
                           env=env, capture_output=True, text=True, timeout=120)
@@ -369,6 +369,10 @@ def test_fem_first_solve_quick_splits_the_plate_force_along_its_depth():
         assert r["load"][-1] == pytest.approx(r["F0"], rel=1e-12)
         assert all(b >= a - 1e-3 * r["F0"] for a, b in zip([0.0, *r["load"]], r["load"])), r["load"]
     assert (FIG / "fem_first_solve_quick.png").stat().st_mtime >= start - 1.0
+    # --compare tabulates the stored study as it was written: its F0 on each level
+    run_script("validation/fem_first_solve.py", "--compare", "quick", "--tag", "quick")
+    table = (FIG / "fem_first_solve_compare_quick.md").read_text()
+    assert " | ".join(f"{r['F0']:.4f}" for r in doc["runs"]).replace(" | ", ", ") in table
 
 
 @pytest.mark.parametrize("args, words", [
@@ -376,7 +380,8 @@ def test_fem_first_solve_quick_splits_the_plate_force_along_its_depth():
     (["--quick", "--set", "fem.tolerance=1e-4"], "--tag"),
     (["--quick", "--time-step", "0"], "must be > 0"),
     (["--quick", "--set", "fem.nosuchkey=1", "--tag", "t"], "fem.nosuchkey"),
+    (["--compare", "nosuch", "--tag", "t"], "no fem_first_solve_nosuch.json"),
 ])
 def test_fem_first_solve_refuses_bad_input_and_writes_nothing(args, words):
     refused_with("validation/fem_first_solve.py", *args, words=words)
-    assert not list(FIG.glob("fem_first_solve_t.*"))
+    assert not list(FIG.glob("fem_first_solve_t.*")) and not list(FIG.glob("fem_first_solve_compare_t.*"))

@@ -17,6 +17,7 @@ converges above a depth and not below it places the mesh's error.
     python validation/fem_first_solve.py [--quick] [--levels 0.1 0.07 0.05 0.035 0.025] [--phi0 0.58 0.61 0.63]
         [--laws filtered local] [--filter-length 0.05] [--time-step 0.0021875 [2e-05 ...]] [--set KEY=VALUE]
         [--tag NAME]
+    python validation/fem_first_solve.py --compare TAG [TAG ...] [--tag NAME]   (stored studies side by side)
 
 The scene is paper-bulk with the over-nonlocal studies' settings (``STUDY``: the 16-grain plate, ℓ = 0.05 d,
 m = 2, local dilatancy, MUSCL, tolerance 5·10⁻⁴ with Anderson m = 5, 6 d of drag, which sizes the domain);
@@ -186,6 +187,63 @@ def figure(conv, path):
     plt.close(fig)
 
 
+def stored(tag):
+    """The stored study fem_first_solve[_<tag>].json ('' for the default study)."""
+    path = FIG / ("fem_first_solve" + (f"_{tag}" if tag else "") + ".json")
+    if not path.is_file():
+        raise InputError(f"--compare {tag or '(default)'}: no {path.name} in docs/figures; allowed: the tag of a "
+                         "study run before (its --tag), '' for the default study")
+    return json.loads(path.read_text())
+
+
+def compare_markdown(studies):
+    """One row per case (law, φ0, Δt) of each study: its F0 per level, changes and orders."""
+    L = ["The first solve's force, studies side by side (`python validation/fem_first_solve.py --compare "
+         + " ".join(t or "''" for t in studies) + "`): F0 in ρgWd² per level, the changes (finer less coarser) and "
+         "the observed orders on successive triples (— where undefined). Each study's scene changes (`--set`) are "
+         "those of its command.", "",
+         "| study (tag) | command's changes | φ0 | Δt (d/v) | h/d | F0 | changes | orders |", "|---|---|---|---|---|---|---|---|"]
+    for tag, doc in studies.items():
+        sets = " ".join(kv for kv in doc["meta"]["command"].split(" --set ")[1:]).split(" --tag")[0] or "—"
+        for c in doc["convergence"]:
+            f0 = c["series"]["F0"]
+            L.append(f"| {tag or '(default)'} | {sets} | {c['phi0']:g} | {c['dt']:g} | "
+                     + ", ".join(f"{h:g}" for h in c["h"]) + " | " + ", ".join(f"{v:.4f}" for v in f0["q"]) + " | "
+                     + ", ".join(f"{d:+.4f}" for d in f0["changes"]) + " | "
+                     + ", ".join(_order(p) for p in f0["orders"]) + " |")
+    return "\n".join(L) + "\n"
+
+
+def compare_figure(studies, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    for tag, doc in studies.items():
+        for c in doc["convergence"]:
+            ax.plot(c["h"], c["series"]["F0"]["q"], "o-", label=f"{tag or '(default)'}, φ0 = {c['phi0']:g}")
+    ax.set_xscale("log")
+    ax.set_xlabel("h / d")
+    ax.set_ylabel("F0 / ρgWd²")
+    ax.set_title("the first solve's force on each level", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
+def write_whole(stem, writers):
+    """Each file whole or not at all: written beside, then moved. ``writers``: (suffix, write(path))."""
+    FIG.mkdir(parents=True, exist_ok=True)
+    for suffix, write in writers:
+        tmp = stem.with_name(stem.name + ".tmp" + suffix)  # a tag may hold dots: names are joined, not suffixed
+        write(tmp)
+        tmp.replace(stem.with_name(stem.name + suffix))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help=f"levels {QUICK_LEVELS}, one dense φ0 (CI; seconds)")
@@ -198,7 +256,20 @@ def main(argv=None):
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="scene value for every run, over STUDY's (repeatable; use with --tag)")
     ap.add_argument("--tag", default="", help="suffix of the output names")
+    ap.add_argument("--compare", nargs="+", default=None, metavar="TAG",
+                    help="no runs: the stored studies of these tags ('' for the default) side by side, in "
+                         "fem_first_solve_compare[_<tag>].{md,png}")
     a = ap.parse_args(argv)
+    if a.compare is not None:
+        try:
+            studies = {t: stored(t) for t in a.compare}
+        except InputError as exc:
+            ap.error(str(exc))
+        stem = FIG / ("fem_first_solve_compare" + (f"_{a.tag}" if a.tag else ""))
+        text = compare_markdown(studies)
+        write_whole(stem, ((".md", lambda p: p.write_text(text)), (".png", lambda p: compare_figure(studies, p))))
+        print(text)
+        return
     levels = sorted(a.levels or (QUICK_LEVELS if a.quick else LEVELS), reverse=True)
     if len(levels) < 2 or min(levels) <= 0 or max(levels) > 0.2:
         ap.error(f"--levels {levels}: at least two element sizes in (0, 0.2] d")
@@ -243,14 +314,9 @@ def main(argv=None):
             "phi_c": phi_c, "laws": a.laws, "time_steps": a.time_step, "overrides": overrides,
             "distance_d": DISTANCE_D, "z_cuts": list(Z_CUTS), "cpu_s": sum(r["cpu_s"] for r in rows)}
     text = markdown(rows, conv, meta)
-    FIG.mkdir(parents=True, exist_ok=True)
-    # each file whole or not at all: written beside, then moved
-    for suffix, write in ((".json", lambda p: p.write_text(json.dumps({"meta": meta, "runs": rows, "convergence": conv},
-                                                                      indent=1, default=lambda o: None))),
-                          (".md", lambda p: p.write_text(text)), (".png", lambda p: figure(conv, p))):
-        tmp = stem.with_name(stem.name + ".tmp" + suffix)  # a tag may hold dots: names are joined, not suffixed
-        write(tmp)
-        tmp.replace(stem.with_name(stem.name + suffix))
+    write_whole(stem, ((".json", lambda p: p.write_text(json.dumps({"meta": meta, "runs": rows, "convergence": conv},
+                                                                   indent=1, default=lambda o: None))),
+                       (".md", lambda p: p.write_text(text)), (".png", lambda p: figure(conv, p))))
     print(text)
     failed = [r for r in rows if r["error"]]
     if failed:
