@@ -139,8 +139,8 @@ def markdown(rows, conv, meta):
     L = [f"The first solve's plate force on {len(meta['levels'])} levels ({meta['mode']} mode, `{meta['command']}`): "
          "F0, the force of the first step (the uniform bed, one implicit dilatancy step of Δt), and the plate's load "
          "from the surface down to depth z, F(z) (F(−1) = F0). Forces in ρgWd², depths and "
-         "h in d. Changes: finer level less coarser; orders: Richardson on successive triples (— where the changes "
-         "alternate in sign or do not shrink).", ""]
+         "h in d. Changes: finer level less coarser; orders: Richardson on successive triples (negative where the "
+         "changes grow, — where they alternate in sign).", ""]
     for c in conv:
         L += [f"**{c['law']}, φ0 = {c['phi0']:g} (φ0 − φc = {c['phi0'] - meta['phi_c']:+.3f}), Δt = {c['dt']:g} d/v**", "",
               "| quantity | " + " | ".join(f"h = {h:g}" for h in c["h"]) + " | changes | orders |",
@@ -200,8 +200,8 @@ def compare_markdown(studies):
     """One row per case (law, φ0, Δt) of each study: its F0 per level, changes and orders."""
     L = ["The first solve's force, studies side by side (`python validation/fem_first_solve.py --compare "
          + " ".join(t or "''" for t in studies) + "`): F0 in ρgWd² per level, the changes (finer less coarser) and "
-         "the observed orders on successive triples (— where undefined). Each study's scene changes (`--set`) are "
-         "those of its command.", "",
+         "the observed orders on successive triples (negative where the changes grow, — where they alternate in "
+         "sign). Each study's scene changes (`--set`) are those of its command.", "",
          "| study (tag) | command's changes | φ0 | Δt (d/v) | h/d | F0 | changes | orders |", "|---|---|---|---|---|---|---|---|"]
     for tag, doc in studies.items():
         sets = " ".join(kv for kv in doc["meta"]["command"].split(" --set ")[1:]).split(" --tag")[0] or "—"
