@@ -98,8 +98,7 @@ def first_solve(phi0, h, law, ell, dt, overrides):
         if st.n != 0:
             return
         pb, D, s = st.problem, st.problem.disc, st.state
-        sig = s["lam"] + st.solver.r * (D.strain(s["u"]) - s["q"])
-        R = D.stress_load(sig) - D.B.T @ s["p"] - pb.body_force(st.phi)
+        R = st.solver.reaction(s["u"], s["p"], s["q"], s["lam"], pb.body_force(st.phi))
         got.update(F0=st.info["F_x"] * unit, iterations=int(st.info.get("iterations", 0)),
                    load=(load_from_surface(D.ub.doflocs[1][pb.react_x], R[pb.react_x]) * unit).tolist(),
                    elements=int(pb.mesh.t.shape[1]), plate_dofs=int(pb.react_x.size))

@@ -640,6 +640,13 @@ class ALG2:
         pe = (pq * D.w).sum(1) / D.area
         return np.repeat(pe[:, None], D.nq, axis=1)
 
+    def reaction(self, u, p, q, lam, f_body, s_u=None):
+        """The consistent reaction R = int sigma':D'(v) - int p div v - int f.v on every velocity dof (zero on the
+        free rows at convergence; on the plate's rows, the traction each dof carries)."""
+        D = self.pb.disc
+        sig = lam + self.r * ((D.strain(u) if s_u is None else s_u) - q)
+        return D.stress_load(sig) - D.B.T @ p - f_body
+
     def force(self, u, p, q, lam, f_body, toe=False, s_u=None):
         """Consistent reaction at the plate: R = int sigma':D'(v) - int p div v - int f.v.
 
@@ -651,8 +658,7 @@ class ALG2:
         D = self.pb.disc
         rows = getattr(self.pb, "force_dofs", None)
         if rows is None:  # a problem that does not say which rows it reads: the whole vector
-            sig = lam + self.r * ((D.strain(u) if s_u is None else s_u) - q)
-            R = D.stress_load(sig) - D.B.T @ p - f_body
+            R = self.reaction(u, p, q, lam, f_body, s_u)
         else:
             if self._force_ops is None:
                 self._force_ops = _reaction_rows(D, rows)
