@@ -44,6 +44,9 @@ from fem_mesh_convergence import LAWS, observed_order, scene_for  # beside this 
 FIG = Path(__file__).resolve().parents[1] / "docs" / "figures"
 STUDY = {"fem.filter_weight": 2.0, "fem.filter_dilatancy": "local", "plate.depth": 0.004096, "plate.speed": 0.009,
          "fem.tolerance": 5e-4, "fem.anderson": 5, "fem.max_iterations": 20000, "fem.transport": "muscl"}
+# F0 is the held-pressure fixed point's: the initial state is settled until its geometric remainder is below the
+# tolerance (csplow.fem.plow.settling_remainder), not cut at the march's 30 updates (1 % short at h = 0.1 d)
+SETTLE = {"fem.initial_outer": 1000}
 FILTER_KEYS = ("fem.filter_weight", "fem.filter_dilatancy")  # STUDY's, which only the filtered law takes
 DISTANCE_D = 6.0  # the studies' drag, which sets the domain's length ahead of the plate
 Z_CUTS = (-0.25, -0.5, -0.75, -0.9, -0.95, -1.0)  # depths (d) of the plate load F(z)
@@ -82,7 +85,7 @@ def level_scene(phi0, h, law, ell, dt, overrides):
     """The scene of one level: STUDY's filter settings only for the filtered law."""
     if law != "filtered":
         overrides = {k: v for k, v in overrides.items() if k not in FILTER_KEYS}
-    return scene_for("paper-bulk", phi0, h, law, ell, DISTANCE_D, dt, max_steps=1, overrides=overrides)
+    return scene_for("paper-bulk", phi0, h, law, ell, DISTANCE_D, dt, max_steps=1, overrides=SETTLE | overrides)
 
 
 def first_solve(phi0, h, law, ell, dt, overrides):
@@ -106,8 +109,9 @@ def first_solve(phi0, h, law, ell, dt, overrides):
     t0 = time.process_time()
     row = {"phi0": phi0, "h": h, "law": law, "filter_length": ell if law == "filtered" else 0.0, "dt": dt}
     try:
-        run(sc, on_step=at_first)
-        row["error"] = None
+        res = run(sc, on_step=at_first)
+        row.update(error=None, settle_updates=res.extra["initial_outer_updates"],
+                   settle_remainder=res.extra["initial_remainder"])
     except (SimulationError, FloatingPointError, np.linalg.LinAlgError) as exc:
         row["error"] = f"{type(exc).__name__}: {exc}"
     row.update(got, cpu_s=time.process_time() - t0)
@@ -130,6 +134,12 @@ def orders(rows):
     return out
 
 
+def _remainder(row):
+    """The settling's relative remainder as stored ('—' for studies from before it was stored)."""
+    v = row.get("settle_remainder", "—")
+    return "—" if v == "—" else ("not settled" if v is None else f"{v:.1e}")
+
+
 def _order(p):
     return "—" if p is None else f"{p:.2f}"
 
@@ -149,10 +159,12 @@ def markdown(rows, conv, meta):
                      + ", ".join(f"{d:+.4f}" for d in s["changes"]) + " | "
                      + ", ".join(_order(p) for p in s["orders"]) + " |")
         L.append("")
-    L += ["| law | φ0 | Δt | h | elements | plate dofs | iterations | CPU s | error |", "|---|---|---|---|---|---|---|---|---|"]
+    L += ["| law | φ0 | Δt | h | elements | plate dofs | settling updates | remainder | iterations | CPU s | error |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: (r["law"], r["phi0"], r["dt"], -r["h"])):
         L.append(f"| {r['law']} | {r['phi0']:g} | {r['dt']:g} | {r['h']:g} | {r.get('elements', '—')} | "
-                 f"{r.get('plate_dofs', '—')} | {r.get('iterations', '—')} | {r['cpu_s']:.0f} | {r['error'] or ''} |")
+                 f"{r.get('plate_dofs', '—')} | {r.get('settle_updates', '—')} | {_remainder(r)} | "
+                 f"{r.get('iterations', '—')} | {r['cpu_s']:.0f} | {r['error'] or ''} |")
     return "\n".join(L) + "\n"
 
 

@@ -53,6 +53,9 @@ STALL_WINDOW, STALL_DROP = 2000, 0.01
 # its change over the last DRIFT_SPAN iterations (its drift per 50). With a check every 10 iterations a
 # warm-started step takes 20 at least; checked every iteration it stops from the 11th.
 CHECK_EVERY, CHECK_CADENCES, DRIFT_SPAN, DRIFT_SCALE = 10, (1, 2, 5, 10), 10, 5.0
+# The wall friction's normal stress sigma_n (ALG2.wall_normal_stress): 'element', from the adjacent element's means;
+# 'reaction', the consistent normal traction of the plate's dofs
+WALL_NORMALS = ("element", "reaction")
 
 
 class SmoothPressure:
@@ -94,6 +97,25 @@ def _smooth_pressure_factors(D, mesh):
     cols = np.repeat(p1.element_dofs.T[:, None, :], nq, axis=1)
     interp = sp.csr_matrix((lam.ravel(), (np.repeat(np.arange(nel * nq), 3), cols.ravel())), shape=(nel * nq, nv))
     return mean.tocsr(), to_vertex, interp
+
+
+def _wall_traction_ops(pb):
+    """The plate's P2 trace of u_x at its friction quadrature points (nf nq x nu), its x-dofs off the toe with
+    their lumped boundary masses int phi_i ds, the toe's x-dofs and the dof whose traction each takes
+    (the nearest plate x-dof)."""
+    fb = pb.plate_fb
+    nb = fb.Nbfun
+    vals = np.stack([np.asarray(fb.basis[i][0])[0] for i in range(nb)], axis=-1)  # (nf, nq, nb): u_x
+    dofs = fb.element_dofs.T
+    nf, nq = vals.shape[:2]
+    r = np.repeat(np.arange(nf * nq).reshape(nf, nq), nb, axis=1).ravel()
+    c = np.repeat(dofs, nq, axis=0).ravel()
+    ux_op = sp.csr_matrix((vals.ravel(), (r, c)), shape=(nf * nq, pb.disc.nu))
+    mass = np.asarray(pb.plate_w.ravel() @ ux_op).ravel()
+    rows = pb.react_x
+    z = pb.disc.ub.doflocs[1]
+    toe_from = np.array([rows[np.argmin(np.abs(z[rows] - z[k]))] for k in pb.toe_x], dtype=int)
+    return ux_op, rows, mass[rows], pb.toe_x, toe_from
 
 
 def _reaction_rows(D, rows):
@@ -392,7 +414,7 @@ class ALG2:
     def __init__(self, problem, law, r0=1.0, r_floor_depth=0.05, p_floor=0.0, tol=1e-4, max_iter=3000,
                  phi_ref=None, relax=0.1, pmode="smooth", delta=0.0, anderson=0, rb_factor=1.0, fluidity=None,
                  fluidity_every=10, creep_dilates=True, factorised=None, stall_window=None,
-                 dilatancy_step="implicit", check_every=CHECK_EVERY):
+                 dilatancy_step="implicit", check_every=CHECK_EVERY, wall_normal="element"):
         self.pb, self.law = problem, law
         # None: no stall test (the verification problems run to max_iter as before); the plow gives STALL_WINDOW
         self.stall_window = None if stall_window is None else int(stall_window)
@@ -423,6 +445,9 @@ class ALG2:
             raise ValueError(f"check_every {check_every!r}: allowed {CHECK_CADENCES}")
         self.check_every = int(check_every)
         self._force_ops = None  # the reaction's rows at the plate (built on the first force)
+        if wall_normal not in WALL_NORMALS:
+            raise ValueError(f"wall_normal {wall_normal!r}: allowed {WALL_NORMALS}")
+        self.wall_normal = wall_normal
         self.freeze_wall = False  # True: the wall's normal stress is held (lagged from the last step)
         # lag_pressure: the yield pressure (and wall normal stress) are those of the previous step,
         # so each step is a convex problem (converges); they are relaxed towards the new pressure
@@ -561,12 +586,8 @@ class ALG2:
             gd = SQ2 * np.sqrt((q**2).sum(0))
             if mu_w > 0:
                 ut = (pb.plate_uz_op @ u).reshape(lam_b.shape)
-                # sigma_n = p - sigma'_xx from the adjacent element's means of the (smoothed, relaxed)
-                # yield pressure and of lam_0/sqrt2; the raw P1DG trace makes this fixed point cycle
-                pe = py[pb.plate_elem].mean(axis=1)[:, None]
-                sxx = lam[0][pb.plate_elem].mean(axis=1)[:, None] / SQ2
-                if not self.freeze_wall:
-                    pn = (1.0 - om) * pn + om * np.maximum(pe - sxx, 0.0)
+                if not self.freeze_wall and om > 0:
+                    pn = (1.0 - om) * pn + om * self.wall_normal_stress(u, p, q, lam, py, f_eff(u), s_u)
                 Lb = lam_b + self.rb * ut
                 nLb = np.abs(Lb)
                 sb_n = np.maximum(nLb - mu_w * pn, 0.0) / self.rb
@@ -609,9 +630,7 @@ class ALG2:
             w_ = self.relax
             py = (1.0 - w_) * py + w_ * np.maximum(self._yield_pressure(p), self.p_floor)
             if mu_w > 0:
-                pe = py[pb.plate_elem].mean(axis=1)[:, None]
-                sxx = lam[0][pb.plate_elem].mean(axis=1)[:, None] / SQ2
-                pn = (1.0 - w_) * pn + w_ * np.maximum(pe - sxx, 0.0)
+                pn = (1.0 - w_) * pn + w_ * self.wall_normal_stress(u, p, q, lam, py, f_eff(u))
         f_end = f_eff(u)
         state = {"u": u, "p": p, "q": q, "lam": lam, "lam_b": lam_b, "s_b": s_b, "gd": gd, "py": py, "pn": pn,
                  "g": g_q, "inertia_load": f_body - f_end}
@@ -647,6 +666,48 @@ class ALG2:
         sig = lam + self.r * ((D.strain(u) if s_u is None else s_u) - q)
         return D.stress_load(sig) - D.B.T @ p - f_body
 
+    def _plate_reaction(self, u, p, q, lam, f_body, s_u=None):
+        """The reaction on the plate's rows (the problem's ``force_dofs``; zero elsewhere), from the quadrature
+        points of the elements that touch the plate: the same sums, row by row, as :meth:`reaction`'s."""
+        D = self.pb.disc
+        rows = getattr(self.pb, "force_dofs", None)
+        if rows is None:  # a problem that does not say which rows it reads: the whole vector
+            return self.reaction(u, p, q, lam, f_body, s_u)
+        if self._force_ops is None:
+            self._force_ops = _reaction_rows(D, rows)
+        cols, S_c, SopTw_rc, BT_r = self._force_ops
+        s_c = [S @ u for S in S_c] if s_u is None else [s_u[k].ravel()[cols] for k in range(2)]
+        r_c = self.r.ravel()[cols]
+        sig = [lam[k].ravel()[cols] + r_c * (s_c[k] - q[k].ravel()[cols]) for k in range(2)]
+        R = np.zeros(D.nu)
+        R[rows] = SopTw_rc[0] @ sig[0] + SopTw_rc[1] @ sig[1] - BT_r @ p - f_body[rows]
+        return R
+
+    def wall_normal_stress(self, u, p, q, lam, py, f_body, s_u=None):
+        """The wall friction's normal stress sigma_n >= 0 at the plate's quadrature points, (nf, nq).
+
+        'element' (``wall_normal``): sigma_n = p - sigma'_xx from the adjacent element's means of the
+        (smoothed, relaxed) yield pressure and of lam_0/sqrt2 -- constant per facet, read a third of an
+        element off the wall; the raw P1DG trace makes this fixed point cycle.
+        'reaction': the consistent normal traction, t_i = R_i / int phi_i ds on each of the plate's x-dofs
+        (the reaction R_i = int sigma_n phi_i ds, row-sum lumped: exact for a linear traction), interpolated
+        by the P2 trace. The toe's row also carries the floor side's reaction, so the toe takes its
+        neighbour's value.
+        """
+        pb = self.pb
+        if self.wall_normal == "element":
+            pe = py[pb.plate_elem].mean(axis=1)[:, None]
+            sxx = lam[0][pb.plate_elem].mean(axis=1)[:, None] / SQ2
+            return np.maximum(pe - sxx, 0.0)
+        if not hasattr(self, "_wall_ops"):
+            self._wall_ops = _wall_traction_ops(pb)
+        ux_op, rows, lumped, toe, toe_from = self._wall_ops
+        R = self._plate_reaction(u, p, q, lam, f_body, s_u)
+        t = np.zeros(pb.disc.nu)
+        t[rows] = R[rows] / lumped
+        t[toe] = t[toe_from]
+        return np.maximum(ux_op @ t, 0.0).reshape(pb.plate_w.shape)
+
     def force(self, u, p, q, lam, f_body, toe=False, s_u=None):
         """Consistent reaction at the plate: R = int sigma':D'(v) - int p div v - int f.v.
 
@@ -655,19 +716,7 @@ class ALG2:
         quadrature points of the elements that touch the plate: the same sums, row by row, as the full
         vector's, at a cost that does not grow with the mesh (so the convergence test may run every
         iteration). ``s_u``: D'(u) at the quadrature points, where the caller has it."""
-        D = self.pb.disc
-        rows = getattr(self.pb, "force_dofs", None)
-        if rows is None:  # a problem that does not say which rows it reads: the whole vector
-            R = self.reaction(u, p, q, lam, f_body, s_u)
-        else:
-            if self._force_ops is None:
-                self._force_ops = _reaction_rows(D, rows)
-            cols, S_c, SopTw_rc, BT_r = self._force_ops
-            s_c = [S @ u for S in S_c] if s_u is None else [s_u[k].ravel()[cols] for k in range(2)]
-            r_c = self.r.ravel()[cols]
-            sig = [lam[k].ravel()[cols] + r_c * (s_c[k] - q[k].ravel()[cols]) for k in range(2)]
-            R = np.zeros(D.nu)
-            R[rows] = SopTw_rc[0] @ sig[0] + SopTw_rc[1] @ sig[1] - BT_r @ p - f_body[rows]
+        R = self._plate_reaction(u, p, q, lam, f_body, s_u)
         Fx, Fz = self.pb.forces(R)
         if toe:
             Fx += float(R[self.pb.toe_x].sum())

@@ -242,7 +242,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                     tol=f.tolerance, max_iter=f.max_iterations, phi_ref=mat.phi0, delta=f.regularisation,
                     fluidity=fl, creep_dilates=f.creep_dilates, factorised=factorised,
                     stall_window=alg2.STALL_WINDOW, anderson=f.anderson, dilatancy_step=f.dilatancy_step,
-                    check_every=f.check_every)
+                    check_every=f.check_every, wall_normal=f.wall_normal_stress)
 
     def make_filter(mesh):
         return HelmholtzFilter(mesh, f.filter_length, f.filter_weight, f.filter_dilatancy) if f.filter_length > 0 else (lambda x: (x, x))
@@ -282,16 +282,16 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         # the initial state is settled by outer updates of the held pressure until the force changes by < tolerance
         dt0 = min(f.time_step, scene.drag.distance / d / MIN_STEPS)
         state["py"] = mat.phi0 * np.maximum(-prob.zq, 0.0) * 2.0
-        F_prev = None
-        outer0 = 0
+        outer0, F_outer, settle_rem = 0, [], np.inf
         for outer0 in range(1, f.initial_outer + 1):
             phi_mu, phi_psi = filt(phi)
             state, info0 = solver.solve(phi, state, dt=dt0, phi_law=phi_mu, phi_dilatancy=phi_psi)
             if not info0["converged"]:
                 break
-            if F_prev is not None and abs(info0["F_x"] - F_prev) < f.tolerance * abs(info0["F_x"]):
+            F_outer.append(info0["F_x"])
+            settle_rem = settling_remainder(F_outer) / abs(F_outer[-1])
+            if settle_rem < f.tolerance:
                 break
-            F_prev = info0["F_x"]
     froude2 = v**2 / (g * d)
     if f.max_steps:
         nsteps = min(nsteps, f.max_steps)
@@ -315,6 +315,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
     if ck is not None:
         arrs, c = ck
         n_ck, outer0, phi = c["n"], c["initial_outer"], arrs["phi"]
+        settle_rem = np.inf if c.get("initial_remainder") is None else c["initial_remainder"]
         state = {k[6:]: arrs[k] for k in arrs if k.startswith("state_")}
         state.setdefault("g", None)
         T, Xp, FX, FZ, TH, ETA = (list(arrs["record"][k]) for k in range(6))
@@ -352,8 +353,9 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                   **{f"state_{k}": np.asarray(val) for k, val in state.items() if val is not None}}
         if solver.fluidity is not None:
             arrays.update({f"fluidity_{k}": a for k, a in solver.fluidity.checkpoint_state().items()})
-        info_ck = {"n": n, "dt": dt, "scene": _scene_key(scene), "initial_outer": outer0, "t_solve": t_solve,
-                   "t_point": t_point, "t_trans": t_trans, "transport_substeps": nsub_tot, "n_fluidity": n_fluidity,
+        info_ck = {"n": n, "dt": dt, "scene": _scene_key(scene), "initial_outer": outer0,
+                   "initial_remainder": _finite(settle_rem), "t_solve": t_solve, "t_point": t_point,
+                   "t_trans": t_trans, "transport_substeps": nsub_tot, "n_fluidity": n_fluidity,
                    "V_out": V_out, "M_out": M_out, "M_in": M_in, "next_out": next_out,
                    "cpu_seconds": cost_before[0] + time.process_time() - cpu0,
                    "wall_seconds": cost_before[1] + time.perf_counter() - wall0,
@@ -522,12 +524,48 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         extra={"iterations_per_step": iters, "band_threshold_v": f.band_threshold, "phi_final_range":
                [float(phi.min()), float(phi.max())], "mean_phi_final": float(M_dom / area),
                "force_scale_N": Fscale, "domain_d": [prob.length, prob.depth],
-               "top": f.top, "initial_outer_updates": outer0, "froude_squared": froude2,
+               "top": f.top, "initial_outer_updates": outer0, "initial_remainder": _finite(settle_rem),
+               "froude_squared": froude2,
                "inertia_coefficient": f.inertia * froude2,
                "solid_mass_balance_defect": float(abs(M_dom - M_start - M_in + M_out) / M_start), **extra_top},
         files=files,
     )
     return res
+
+
+def settling_remainder(F):
+    """The distance from the last of the forces ``F`` (one per held-pressure update of the initial state) to
+    their limit, estimated geometrically: the pressures move a fixed fraction ω towards their target per
+    update, so the force's changes shrink by a near-constant ratio ρ, and what is still to come after a
+    change ΔF is ΔF ρ/(1 − ρ); testing the last change alone stops short of the limit by that much wherever
+    ρ is close to 1. The run records the estimate (``initial_remainder``, relative), so that an initial
+    state cut at ``fem.initial_outer`` says so: on the rough plate at h = 0.1 d the settling takes 41
+    updates, and the default 30 left its force 1 % short.
+    With fewer than three forces, or changes that do not shrink, the estimate is infinite; changes that
+    alternate in sign bound the remainder by the last one.
+
+    >>> F = [2.0 - 0.9**k for k in range(1, 40)]      # ρ = 0.9, limit 2: 0.9^39 = 0.0164 still to come
+    >>> round(settling_remainder(F), 4), round(2.0 - F[-1], 4)
+    (0.0164, 0.0164)
+    >>> settling_remainder([1.0, 1.1])
+    inf
+    """
+    if len(F) < 3:
+        return np.inf
+    d1, d2 = F[-2] - F[-3], F[-1] - F[-2]
+    if d2 == 0.0:
+        return 0.0
+    rho = d2 / d1 if d1 != 0.0 else np.inf
+    if rho < 0.0:
+        return abs(d2)
+    if rho >= 1.0:
+        return np.inf
+    return abs(d2) * rho / (1.0 - rho)
+
+
+def _finite(x):
+    """x, or None where it is infinite (JSON has no infinity)."""
+    return float(x) if np.isfinite(x) else None
 
 
 def _unconverged(n, x_m, info, f, stall_window):

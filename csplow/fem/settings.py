@@ -80,6 +80,11 @@ SETTINGS: dict[str, Field] = {
                                  "stress mu_eff p and the wall's normal stress: the plow holds them during a "
                                  "step (from the previous one) and moves them this fraction towards the new "
                                  "pressure after it", low=0.0, low_open=True, high=1.0),
+    "wall_normal_stress": Field(str, "element", "", "the normal stress sigma_n in the plate's wall friction "
+                                "bound mu_w sigma_n: 'element' (p - sigma'_xx from the adjacent "
+                                "element's means) or 'reaction' (the consistent normal traction of the plate's "
+                                "dofs, the reaction that gives the plate force); docs/localisation.md",
+                                choices=("element", "reaction")),
     "initial_outer": Field(int, 30, "", "most pressure updates that settle the initial state before the "
                            "march starts", low=1, high=1000),
     "augmentation": Field(float, 1.0, "", "ALG2 augmentation r in units of mu_s rho g max(-z, h) / (v/d) "

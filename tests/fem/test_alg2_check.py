@@ -62,6 +62,34 @@ def test_plate_force_from_its_rows_is_the_full_reactions(wall):
     assert abs(got[1] - Fz) < 1e-12 * abs(Fx)
 
 
+def test_wall_normal_stress_from_the_reaction_is_exact_for_a_hydrostatic_bed(wall):
+    """A bed at rest under its weight, sigma = -p I with p = phi0 (-z) (u = 0: the reaction's body force and
+    pressure terms alone), presses on the plate with sigma_n = phi0 (-z). The consistent traction ('reaction')
+    gives it at the plate's quadrature points to 1e-12 of its largest value -- row-sum lumping is exact for a
+    linear traction on P2 edges of any length -- except on the lowest facet, where the toe takes its
+    neighbour's value; the element means ('element') read it a third of an element off the wall's depth,
+    constant per facet: an error of the order of phi0 h / 2."""
+    pb, law, phi0 = wall
+    D = pb.disc
+    u, q, lam = np.zeros(D.nu), np.zeros((2, D.nel, D.nq)), np.zeros((2, D.nel, D.nq))
+    p = phi0 * -D.pb.doflocs[1]
+    f = pb.body_force(np.full(D.nel, phi0))
+    exact = phi0 * -pb.plate_zq
+    lowest = np.argmin(pb.plate_zq.mean(axis=1))
+    off_toe = np.arange(exact.shape[0]) != lowest
+    got = {}
+    for w in ("reaction", "element"):
+        s = ALG2(pb, law, phi_ref=phi0, wall_normal=w)
+        py = (s._yield_pressure(p))
+        got[w] = s.wall_normal_stress(u, p, q, lam, py, f)
+    assert got["reaction"].shape == exact.shape
+    np.testing.assert_allclose(got["reaction"][off_toe], exact[off_toe], rtol=0, atol=1e-12 * exact.max())
+    err_el = np.abs(got["element"] - exact).max()
+    assert 0.05 * phi0 * pb.h < err_el < phi0 * pb.h
+    with pytest.raises(ValueError, match="wall_normal"):
+        ALG2(pb, law, wall_normal="nodal")
+
+
 @pytest.fixture(scope="module")
 def cadences():
     """The held-pressure Rankine solve (h = 0.1 d) at tolerance 1e-4, tested every 10 and every iteration."""

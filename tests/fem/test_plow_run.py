@@ -31,6 +31,11 @@ def test_result_contract(short_run):
     assert r.delta_A_over_AP is not None and np.isfinite(r.delta_A_over_AP)
     for key in ("cpu_seconds", "steps", "newton_iterations", "dofs", "elements", "solve_seconds"):
         assert key in r.cost
+    # the initial state stopped settling either at its cap or because the force's geometric remainder
+    # (csplow.fem.plow.settling_remainder) fell below the tolerance, and the run says which
+    n, rem = r.extra["initial_outer_updates"], r.extra["initial_remainder"]
+    assert 3 <= n <= sc.fem.initial_outer
+    assert n == sc.fem.initial_outer or (rem is not None and rem < sc.fem.tolerance)
 
 
 def test_files_written(short_run):
