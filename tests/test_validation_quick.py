@@ -368,7 +368,11 @@ def test_fem_first_solve_quick_splits_the_plate_force_along_its_depth():
         assert doc["meta"]["z_cuts"][-1] == -1.0
         assert r["load"][-1] == pytest.approx(r["F0"], rel=1e-12)
         assert all(b >= a - 1e-3 * r["F0"] for a, b in zip([0.0, *r["load"]], r["load"])), r["load"]
-    assert (FIG / "fem_first_solve_quick.png").stat().st_mtime >= start - 1.0
+        # the settling's record: one force per update, stopped on its remainder below the tolerance (or at the cap)
+        assert len(r["settle_forces"]) == r["settle_updates"] >= 3
+        assert r["settle_updates"] == 1000 or r["settle_remainder"] < doc["meta"]["overrides"]["fem.tolerance"]
+    for suffix in (".png", "_settling.png"):
+        assert (FIG / f"fem_first_solve_quick{suffix}").stat().st_mtime >= start - 1.0
     # --compare tabulates the stored study as it was written: its F0 on each level
     run_script("validation/fem_first_solve.py", "--compare", "quick", "--tag", "quick")
     table = (FIG / "fem_first_solve_compare_quick.md").read_text()
@@ -381,7 +385,10 @@ def test_fem_first_solve_quick_splits_the_plate_force_along_its_depth():
     (["--quick", "--time-step", "0"], "must be > 0"),
     (["--quick", "--set", "fem.nosuchkey=1", "--tag", "t"], "fem.nosuchkey"),
     (["--compare", "nosuch", "--tag", "t"], "no fem_first_solve_nosuch.json"),
+    (["--quick", "--settling", "2", "--tag", "t"], "[3, 1000]"),
+    (["--quick", "--settling", "5"], "--tag"),
 ])
 def test_fem_first_solve_refuses_bad_input_and_writes_nothing(args, words):
     refused_with("validation/fem_first_solve.py", *args, words=words)
     assert not list(FIG.glob("fem_first_solve_t.*")) and not list(FIG.glob("fem_first_solve_compare_t.*"))
+    assert not list(FIG.glob("fem_first_solve_t_settling.*"))

@@ -16,14 +16,17 @@ converges above a depth and not below it places the mesh's error.
 
     python validation/fem_first_solve.py [--quick] [--levels 0.1 0.07 0.05 0.035 0.025] [--phi0 0.58 0.61 0.63]
         [--laws filtered local] [--filter-length 0.05] [--time-step 0.0021875 [2e-05 ...]] [--set KEY=VALUE]
-        [--tag NAME]
+        [--settling N] [--tag NAME]
     python validation/fem_first_solve.py --compare TAG [TAG ...] [--tag NAME]   (stored studies side by side)
 
 The scene is paper-bulk with the over-nonlocal studies' settings (``STUDY``: the 16-grain plate, ℓ = 0.05 d,
 m = 2, local dilatancy, MUSCL, tolerance 5·10⁻⁴ with Anderson m = 5, 6 d of drag, which sizes the domain);
 ``--set`` changes any of them. Forces in ρgWd² (ρ = φ0 ρ_s), depths in d. Writes
-docs/figures/fem_first_solve[_<tag>].{json,md,png} (--quick: fem_first_solve_quick.*: h = 0.14 and 0.1 d, one
-φ0, seconds). A level costs one solve: from 10 s (h = 0.1 d) to 5 min (h = 0.025 d) of one core.
+docs/figures/fem_first_solve[_<tag>].{json,md,png} and [_<tag>]_settling.png, the initial state's force after each
+held-pressure update (--quick: fem_first_solve_quick.*: h = 0.14 and 0.1 d, one φ0, seconds). F0 is the force once
+that settling stops: on the geometric remainder (csplow.fem.plow.settling_remainder), up to 1000 updates (SETTLE);
+``--settling N`` takes all N instead, to see whether they converge. A level costs one solve plus its settling: from
+10 s (h = 0.1 d) to 5 min (h = 0.025 d) of one core at tolerance 5·10⁻⁴.
 """
 
 from __future__ import annotations
@@ -111,7 +114,8 @@ def first_solve(phi0, h, law, ell, dt, overrides):
     try:
         res = run(sc, on_step=at_first)
         row.update(error=None, settle_updates=res.extra["initial_outer_updates"],
-                   settle_remainder=res.extra["initial_remainder"])
+                   settle_remainder=res.extra["initial_remainder"],
+                   settle_forces=[F / sc.force_scale for F in res.extra["initial_forces_N"]])
     except (SimulationError, FloatingPointError, np.linalg.LinAlgError) as exc:
         row["error"] = f"{type(exc).__name__}: {exc}"
     row.update(got, cpu_s=time.process_time() - t0)
@@ -198,6 +202,30 @@ def figure(conv, path):
     plt.close(fig)
 
 
+def settling_figure(rows, path):
+    """The initial state's force after each held-pressure update, one line per level, one panel per case."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = sorted({(r["law"], r["phi0"], r["dt"]) for r in rows})
+    fig, axes = plt.subplots(1, len(keys), figsize=(5.0 * len(keys), 4.0), squeeze=False)
+    for ax, key in zip(axes[0], keys):
+        for r in sorted((r for r in rows if (r["law"], r["phi0"], r["dt"]) == key and r.get("settle_forces")),
+                        key=lambda r: -r["h"]):
+            F = r["settle_forces"]
+            ax.plot(np.arange(1, len(F) + 1), F, ".-", ms=3, label=f"h = {r['h']:g} d")
+        ax.set_xlabel("pressure update of the initial state")
+        ax.set_ylabel("plate force (ρgWd²)")
+        ax.set_title(f"{key[0]}, φ0 = {key[1]:g}, Δt = {key[2]:g}", fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
 def stored(tag):
     """The stored study fem_first_solve[_<tag>].json ('' for the default study)."""
     path = FIG / ("fem_first_solve" + (f"_{tag}" if tag else "") + ".json")
@@ -266,6 +294,9 @@ def main(argv=None):
                     help="fem.time_step in d/v, one study per value (default 0.0021875, the transition's)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="scene value for every run, over STUDY's (repeatable; use with --tag)")
+    ap.add_argument("--settling", type=int, default=None, metavar="N",
+                    help="take every one of N pressure updates of the initial state (fem.initial_settling = 'all'): "
+                         "does the settling converge? (use with --tag)")
     ap.add_argument("--tag", default="", help="suffix of the output names")
     ap.add_argument("--compare", nargs="+", default=None, metavar="TAG",
                     help="no runs: the stored studies of these tags ('' for the default) side by side, in "
@@ -288,10 +319,13 @@ def main(argv=None):
         ap.error(f"--time-step {a.time_step}: each must be > 0 (d/v)")
     if a.filter_length <= 0 and "filtered" in a.laws:
         ap.error(f"--filter-length {a.filter_length}: the filtered law needs ℓ > 0 (d)")
-    if a.overrides and not a.tag:
-        ap.error("--set changes the study; name the variant with --tag")
+    if (a.overrides or a.settling) and not a.tag:
+        ap.error("--set and --settling change the study; name the variant with --tag")
+    if a.settling is not None and not 3 <= a.settling <= 1000:
+        ap.error(f"--settling {a.settling}: an integer in [3, 1000] (updates)")
+    settle = {"fem.initial_settling": "all", "fem.initial_outer": a.settling} if a.settling else {}
     try:
-        overrides = STUDY | parse_assignments(a.overrides)
+        overrides = STUDY | settle | parse_assignments(a.overrides)
         sc0 = load_scene("paper-bulk").with_values(overrides)
     except InputError as exc:
         ap.error(str(exc))
@@ -305,7 +339,8 @@ def main(argv=None):
         f" --laws {' '.join(a.laws)}" if a.laws != ["filtered"] else "") + (
         f" --filter-length {a.filter_length:g}" if a.filter_length != 0.05 else "") + (
         f" --time-step {' '.join(f'{t:g}' for t in a.time_step)}" if a.time_step != [0.0021875] else "") + "".join(
-        f" --set {kv}" for kv in a.overrides) + (f" --tag {a.tag}" if a.tag else "")
+        f" --set {kv}" for kv in a.overrides) + (f" --settling {a.settling}" if a.settling else "") + (
+        f" --tag {a.tag}" if a.tag else "")
     stem = FIG / ("fem_first_solve" + ("_quick" if a.quick else "") + (f"_{a.tag}" if a.tag else ""))
     cases = [(law, p, dt, h) for law in a.laws for p in phis for dt in a.time_step for h in levels]
     try:  # every case's scene checked before the first solve, so that a bad value costs nothing
@@ -327,7 +362,8 @@ def main(argv=None):
     text = markdown(rows, conv, meta)
     write_whole(stem, ((".json", lambda p: p.write_text(json.dumps({"meta": meta, "runs": rows, "convergence": conv},
                                                                    indent=1, default=lambda o: None))),
-                       (".md", lambda p: p.write_text(text)), (".png", lambda p: figure(conv, p))))
+                       (".md", lambda p: p.write_text(text)), (".png", lambda p: figure(conv, p)),
+                       ("_settling.png", lambda p: settling_figure(rows, p))))
     print(text)
     failed = [r for r in rows if r["error"]]
     if failed:

@@ -290,7 +290,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                 break
             F_outer.append(info0["F_x"])
             settle_rem = settling_remainder(F_outer) / abs(F_outer[-1])
-            if settle_rem < f.tolerance:
+            if settle_rem < f.tolerance and f.initial_settling == "remainder":
                 break
     froude2 = v**2 / (g * d)
     if f.max_steps:
@@ -316,6 +316,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         arrs, c = ck
         n_ck, outer0, phi = c["n"], c["initial_outer"], arrs["phi"]
         settle_rem = np.inf if c.get("initial_remainder") is None else c["initial_remainder"]
+        F_outer = c.get("initial_forces", [])
         state = {k[6:]: arrs[k] for k in arrs if k.startswith("state_")}
         state.setdefault("g", None)
         T, Xp, FX, FZ, TH, ETA = (list(arrs["record"][k]) for k in range(6))
@@ -354,7 +355,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         if solver.fluidity is not None:
             arrays.update({f"fluidity_{k}": a for k, a in solver.fluidity.checkpoint_state().items()})
         info_ck = {"n": n, "dt": dt, "scene": _scene_key(scene), "initial_outer": outer0,
-                   "initial_remainder": _finite(settle_rem), "t_solve": t_solve, "t_point": t_point,
+                   "initial_remainder": _finite(settle_rem), "initial_forces": F_outer,
+                   "t_solve": t_solve, "t_point": t_point,
                    "t_trans": t_trans, "transport_substeps": nsub_tot, "n_fluidity": n_fluidity,
                    "V_out": V_out, "M_out": M_out, "M_in": M_in, "next_out": next_out,
                    "cpu_seconds": cost_before[0] + time.process_time() - cpu0,
@@ -525,7 +527,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                [float(phi.min()), float(phi.max())], "mean_phi_final": float(M_dom / area),
                "force_scale_N": Fscale, "domain_d": [prob.length, prob.depth],
                "top": f.top, "initial_outer_updates": outer0, "initial_remainder": _finite(settle_rem),
-               "froude_squared": froude2,
+               "initial_forces_N": [F * Fscale for F in F_outer], "froude_squared": froude2,
                "inertia_coefficient": f.inertia * froude2,
                "solid_mass_balance_defect": float(abs(M_dom - M_start - M_in + M_out) / M_start), **extra_top},
         files=files,
@@ -540,7 +542,10 @@ def settling_remainder(F):
     change ΔF is ΔF ρ/(1 − ρ); testing the last change alone stops short of the limit by that much wherever
     ρ is close to 1. The run records the estimate (``initial_remainder``, relative), so that an initial
     state cut at ``fem.initial_outer`` says so: on the rough plate at h = 0.1 d the settling takes 41
-    updates, and the default 30 left its force 1 % short.
+    updates, and the default 30 left its force 1 % short. The estimate cannot see a slow mode that turns the
+    force later: on the rough plate at h = 0.07 d and tolerance 5e-4 it stopped at 2.990 ρgWd² on the way up
+    to 2.996, from where, at 5e-5, the settling fell to 2.936 (docs/localisation.md, "The first solve
+    settled").
     With fewer than three forces, or changes that do not shrink, the estimate is infinite; changes that
     alternate in sign bound the remainder by the last one.
 
