@@ -279,7 +279,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
     solver.lag_pressure = True
     if ck is None:
         state = solver.initial_state()
-        # the initial state is settled by outer updates of the held pressure until the force changes by < tolerance
+        # the initial state is settled by outer updates of the held pressure until the force's remainder is < tolerance
         dt0 = min(f.time_step, scene.drag.distance / d / MIN_STEPS)
         state["py"] = mat.phi0 * np.maximum(-prob.zq, 0.0) * 2.0
         outer0, F_outer, settle_rem = 0, [], np.inf
@@ -544,8 +544,8 @@ def settling_remainder(F):
     state cut at ``fem.initial_outer`` says so: on the rough plate at h = 0.1 d the settling takes 41
     updates, and the default 30 left its force 1 % short. The estimate cannot see a slow mode that turns the
     force later: on the rough plate at h = 0.07 d and tolerance 5e-4 it stopped at 2.990 ρgWd² on the way up
-    to 2.996, from where, at 5e-5, the settling fell to 2.936 (docs/localisation.md, "The first solve
-    settled").
+    to 2.996; taken on at 5e-5 the updates swing, undamped, between 2.935 and 3.005 (docs/localisation.md,
+    "The first solve settled").
     With fewer than three forces, or changes that do not shrink, the estimate is infinite; changes that
     alternate in sign bound the remainder by the last one.
 

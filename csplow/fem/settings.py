@@ -88,7 +88,7 @@ SETTINGS: dict[str, Field] = {
     "initial_settling": Field(str, "remainder", "", "when the initial state's pressure updates stop: 'remainder' "
                               "(once the force's geometric remainder is below tolerance, or at initial_outer) or "
                               "'all' (every one of initial_outer updates: a probe of whether they converge; on "
-                              "the rough plate they can cycle, docs/localisation.md)", choices=("remainder", "all")),
+                              "fine meshes they can swing without settling, docs/localisation.md)", choices=("remainder", "all")),
     "initial_outer": Field(int, 30, "", "most pressure updates that settle the initial state before the "
                            "march starts", low=1, high=1000),
     "augmentation": Field(float, 1.0, "", "ALG2 augmentation r in units of mu_s rho g max(-z, h) / (v/d) "

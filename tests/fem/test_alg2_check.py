@@ -80,8 +80,7 @@ def test_wall_normal_stress_from_the_reaction_is_exact_for_a_hydrostatic_bed(wal
     got = {}
     for w in ("reaction", "element"):
         s = ALG2(pb, law, phi_ref=phi0, wall_normal=w)
-        py = (s._yield_pressure(p))
-        got[w] = s.wall_normal_stress(u, p, q, lam, py, f)
+        got[w] = s.wall_normal_stress(u, p, q, lam, s._yield_pressure(p), f)
     assert got["reaction"].shape == exact.shape
     np.testing.assert_allclose(got["reaction"][off_toe], exact[off_toe], rtol=0, atol=1e-12 * exact.max())
     err_el = np.abs(got["element"] - exact).max()
