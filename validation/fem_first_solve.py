@@ -172,6 +172,15 @@ def markdown(rows, conv, meta):
     return "\n".join(L) + "\n"
 
 
+def _save(fig, path):
+    """A figure to ``path`` at print resolution, its memory released."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+
+
 def figure(conv, path):
     import matplotlib
 
@@ -197,9 +206,7 @@ def figure(conv, path):
     for ax in (a, b):
         ax.grid(True, which="both", alpha=0.3)
     a.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def settling_figure(rows, path):
@@ -221,9 +228,7 @@ def settling_figure(rows, path):
         ax.set_title(f"{key[0]}, φ0 = {key[1]:g}, Δt = {key[2]:g}", fontsize=10)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def stored(tag):
@@ -269,9 +274,7 @@ def compare_figure(studies, path):
     ax.set_title("the first solve's force on each level", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def write_whole(stem, writers):
