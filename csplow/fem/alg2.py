@@ -103,14 +103,7 @@ def _wall_traction_ops(pb):
     """The plate's P2 trace of u_x at its friction quadrature points (nf nq x nu), its x-dofs off the toe with
     their lumped boundary masses int phi_i ds, the toe's x-dofs and the dof whose traction each takes
     (the nearest plate x-dof)."""
-    fb = pb.plate_fb
-    nb = fb.Nbfun
-    vals = np.stack([np.asarray(fb.basis[i][0])[0] for i in range(nb)], axis=-1)  # (nf, nq, nb): u_x
-    dofs = fb.element_dofs.T
-    nf, nq = vals.shape[:2]
-    r = np.repeat(np.arange(nf * nq).reshape(nf, nq), nb, axis=1).ravel()
-    c = np.repeat(dofs, nq, axis=0).ravel()
-    ux_op = sp.csr_matrix((vals.ravel(), (r, c)), shape=(nf * nq, pb.disc.nu))
+    ux_op = pb.plate_trace(0)
     mass = np.asarray(pb.plate_w.ravel() @ ux_op).ravel()
     rows = pb.react_x
     z = pb.disc.ub.doflocs[1]
@@ -587,7 +580,9 @@ class ALG2:
             if mu_w > 0:
                 ut = (pb.plate_uz_op @ u).reshape(lam_b.shape)
                 if not self.freeze_wall and om > 0:
-                    pn = (1.0 - om) * pn + om * self.wall_normal_stress(u, p, q, lam, py, f_eff(u), s_u)
+                    # the body force (with inertia, a mass product) only where the reaction reads it
+                    f_w = f_eff(u) if self.wall_normal == "reaction" else None
+                    pn = (1.0 - om) * pn + om * self.wall_normal_stress(u, p, q, lam, py, f_w, s_u)
                 Lb = lam_b + self.rb * ut
                 nLb = np.abs(Lb)
                 sb_n = np.maximum(nLb - mu_w * pn, 0.0) / self.rb
@@ -686,6 +681,7 @@ class ALG2:
     def wall_normal_stress(self, u, p, q, lam, py, f_body, s_u=None):
         """The wall friction's normal stress sigma_n >= 0 at the plate's quadrature points, (nf, nq).
 
+        ``f_body`` is read by 'reaction' alone.
         'element' (``wall_normal``): sigma_n = p - sigma'_xx from the adjacent element's means of the
         (smoothed, relaxed) yield pressure and of lam_0/sqrt2 -- constant per facet, read a third of an
         element off the wall; the raw P1DG trace makes this fixed point cycle.

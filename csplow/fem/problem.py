@@ -74,13 +74,8 @@ class PlowProblem:
         self.plate_fb = fb
         import scipy.sparse as sp
 
-        nb = fb.Nbfun
-        vals = np.stack([np.asarray(fb.basis[i][0])[1] for i in range(nb)], axis=-1)  # (nf, nq, nb) u_z
-        dofs = fb.element_dofs.T  # (nf, nb)
-        nf, nq = vals.shape[:2]
-        r = np.repeat(np.arange(nf * nq).reshape(nf, nq), nb, axis=1).ravel()
-        c = np.repeat(dofs, nq, axis=0).ravel()
-        self.plate_uz_op = sp.csr_matrix((vals.ravel(), (r, c)), shape=(nf * nq, self.disc.nu))
+        self.plate_uz_op = self.plate_trace(1)
+        nf, nq = fb.dx.shape
         self.plate_w = fb.dx  # (nf, nq)
         self.plate_elem = m.f2t[0, facets]
         self.plate_uzT_w = (sp.diags(self.plate_w.ravel()) @ self.plate_uz_op).T.tocsr()
@@ -93,6 +88,20 @@ class PlowProblem:
         c3 = np.repeat(pd, nq, axis=0).ravel()
         self.plate_p_op = sp.csr_matrix((pv.ravel(), (r3, c3)), shape=(nf * nq, self.disc.np_))
         self.plate_zq = np.asarray(fb.global_coordinates())[1]
+
+    def plate_trace(self, component):
+        """The sparse map (nf nq x nu) from the velocity dofs to u_x (``component`` 0) or u_z (1) at the plate's
+        friction quadrature points (the P2 trace: the bubble vanishes on the edges)."""
+        import scipy.sparse as sp
+
+        fb = self.plate_fb
+        nb = fb.Nbfun
+        vals = np.stack([np.asarray(fb.basis[i][0])[component] for i in range(nb)], axis=-1)  # (nf, nq, nb)
+        dofs = fb.element_dofs.T  # (nf, nb)
+        nf, nq = vals.shape[:2]
+        r = np.repeat(np.arange(nf * nq).reshape(nf, nq), nb, axis=1).ravel()
+        c = np.repeat(dofs, nq, axis=0).ravel()
+        return sp.csr_matrix((vals.ravel(), (r, c)), shape=(nf * nq, self.disc.nu))
 
     def body_force(self, phi_el):
         """int f . v with f = -phi e_z (units rho_s g)."""
