@@ -115,7 +115,8 @@ def first_solve(phi0, h, law, ell, dt, overrides):
         res = run(sc, on_step=at_first)
         row.update(error=None, settle_updates=res.extra["initial_outer_updates"],
                    settle_remainder=res.extra["initial_remainder"],
-                   settle_forces=[F / sc.force_scale for F in res.extra["initial_forces_N"]])
+                   settle_forces=[F / sc.force_scale for F in res.extra["initial_forces_N"]],
+                   settle_pressure_residuals=res.extra["initial_pressure_residuals"])
     except (SimulationError, FloatingPointError, np.linalg.LinAlgError) as exc:
         row["error"] = f"{type(exc).__name__}: {exc}"
     row.update(got, cpu_s=time.process_time() - t0)

@@ -401,6 +401,69 @@ class Anderson:
         return g - gam @ self.DG[:k]
 
 
+class HeldPressure:
+    """The outer fixed point of the held yield pressure p_y and wall normal stress σ_n: what the initial state's
+    settling iterates before the march (csplow.fem.plow). With the pressure held (``ALG2.lag_pressure``) a solve is
+    a map x -> T(x) of the held x = (p_y, σ_n) to the ones of its solution, and each solve hands on the relaxed
+    G(x) = (1 − ω) x + ω T(x). Plain (``m`` = 0) the settling takes G's iterates; on the rough plate's finer
+    meshes they swing, undamped, with a period of some 50 updates (docs/localisation.md, "The first solve
+    settled"): an eigenvalue of G's linearisation near the unit circle, which no ω in (0, 1] takes inside it
+    when T's eigenvalue sits near 1 + 0.25i. With ``m`` > 0 the updates are Anderson-accelerated
+    (:class:`Anderson` on G, L2-weighted by the quadrature and plate weights ``w``, ``w_b``): on a linear map a
+    Krylov method, which removes a rotating mode in a few updates as well as a slow real one.
+
+    ``update`` records the relative residual ‖T(x) − x‖ / ‖T(x)‖ of each update. With acceleration the force's
+    changes no longer shrink geometrically (``settling_remainder`` does not apply): ``remainder`` is the larger
+    of the force's last two changes.
+
+    A held pressure whose target is a rotation about its fixed point (x* = 2, 2), slightly unstable: the plain
+    updates circle it, the accelerated ones reach it.
+
+    >>> c, s_ = np.cos(0.126), np.sin(0.126)
+    >>> T = lambda x: 2.0 + 1.02 * np.array([[c, -s_], [s_, c]]) @ (x - 2.0)
+    >>> for m in (0, 3):
+    ...     held, x = HeldPressure(m, 0.5, 0.0, np.ones((1, 1)), np.ones(1)), np.array([1.5, 2.5])
+    ...     for k in range(30):
+    ...         st = {"py": x[:1].reshape(1, 1).copy(), "pn": x[1:].copy()}
+    ...         x0 = held.take(st)
+    ...         st["py"], st["pn"] = 0.5 * st["py"] + 0.5 * T(x)[:1].reshape(1, 1), 0.5 * st["pn"] + 0.5 * T(x)[1:]
+    ...         r = held.update(x0, st); x = np.concatenate([st["py"].ravel(), st["pn"]])
+    ...     print(m, f"{r:.2f}" if r > 1e-10 else "< 1e-10")
+    0 0.06
+    3 < 1e-10
+    """
+
+    def __init__(self, m, relax, p_floor, w, w_b):
+        self.relax, self.p_floor = float(relax), float(p_floor)
+        self.accelerated = int(m) > 0
+        self.aa = Anderson(int(m)) if self.accelerated else None
+        self.sw, self.swb = np.sqrt(w), np.sqrt(w_b)
+
+    def take(self, state):
+        """The held (p_y, σ_n) of ``state``, weighted into one vector (before the solve)."""
+        pn = state.get("pn")
+        pn = np.zeros(self.swb.shape) if pn is None else pn
+        return np.concatenate([(state["py"] * self.sw).ravel(), (pn * self.swb).ravel()])
+
+    def update(self, x, state):
+        """After the solve from ``x``: its relaxed update G(x), in ``state``, accelerated in place where m > 0;
+        returns the relative residual ‖T(x) − x‖ / ‖T(x)‖, T(x) = x + (G(x) − x)/ω."""
+        g = self.take(state)
+        t = x + (g - x) / self.relax
+        res = float(np.linalg.norm(t - x) / max(np.linalg.norm(t), 1e-300))
+        if self.accelerated:
+            x_new = self.aa.step(x, g)
+            n = state["py"].size
+            state["py"] = np.maximum(x_new[:n].reshape(state["py"].shape) / self.sw, self.p_floor)
+            state["pn"] = np.maximum(x_new[n:].reshape(state["pn"].shape) / self.swb, 0.0)
+        return res
+
+    @staticmethod
+    def remainder(F):
+        """The accelerated settling's estimate of the force still to come: the larger of its last two changes."""
+        return max(abs(F[-1] - F[-2]), abs(F[-2] - F[-3])) if len(F) >= 3 else np.inf
+
+
 class ALG2:
     """ALG2 for one PlowProblem; ``solve(phi_el, state)`` runs the iterations of one quasi-static step."""
 

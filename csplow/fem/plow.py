@@ -24,7 +24,7 @@ from csplow.results import RunResult
 from csplow.scene import same_run_scene
 
 from . import alg2
-from .alg2 import ALG2
+from .alg2 import ALG2, HeldPressure
 from .band import Z_LINE, front_near
 from .coupling import midpoint_corrector, predictor_dt
 from .fluidity import Fluidity, FluidityDG
@@ -282,14 +282,18 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         # the initial state is settled by outer updates of the held pressure until the force's remainder is < tolerance
         dt0 = min(f.time_step, scene.drag.distance / d / MIN_STEPS)
         state["py"] = mat.phi0 * np.maximum(-prob.zq, 0.0) * 2.0
-        outer0, F_outer, settle_rem = 0, [], np.inf
+        outer0, F_outer, settle_rem, P_res = 0, [], np.inf, []
+        held = HeldPressure(f.initial_anderson, f.pressure_relaxation, f.pressure_floor, D.w, prob.plate_w)
         for outer0 in range(1, f.initial_outer + 1):
             phi_mu, phi_psi = filt(phi)
+            x_held = held.take(state)
             state, info0 = solver.solve(phi, state, dt=dt0, phi_law=phi_mu, phi_dilatancy=phi_psi)
             if not info0["converged"]:
                 break
             F_outer.append(info0["F_x"])
-            settle_rem = settling_remainder(F_outer) / abs(F_outer[-1])
+            P_res.append(held.update(x_held, state))
+            settle_rem = (settling_remainder(F_outer) if not held.accelerated else
+                          held.remainder(F_outer)) / abs(F_outer[-1])
             if settle_rem < f.tolerance and f.initial_settling == "remainder":
                 break
     froude2 = v**2 / (g * d)
@@ -317,6 +321,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         n_ck, outer0, phi = c["n"], c["initial_outer"], arrs["phi"]
         settle_rem = np.inf if c.get("initial_remainder") is None else c["initial_remainder"]
         F_outer = c.get("initial_forces", [])
+        P_res = c.get("initial_pressure_residuals", [])
         state = {k[6:]: arrs[k] for k in arrs if k.startswith("state_")}
         state.setdefault("g", None)
         T, Xp, FX, FZ, TH, ETA = (list(arrs["record"][k]) for k in range(6))
@@ -356,6 +361,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
             arrays.update({f"fluidity_{k}": a for k, a in solver.fluidity.checkpoint_state().items()})
         info_ck = {"n": n, "dt": dt, "scene": _scene_key(scene), "initial_outer": outer0,
                    "initial_remainder": _finite(settle_rem), "initial_forces": F_outer,
+                   "initial_pressure_residuals": P_res,
                    "t_solve": t_solve, "t_point": t_point,
                    "t_trans": t_trans, "transport_substeps": nsub_tot, "n_fluidity": n_fluidity,
                    "V_out": V_out, "M_out": M_out, "M_in": M_in, "next_out": next_out,
@@ -527,7 +533,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                [float(phi.min()), float(phi.max())], "mean_phi_final": float(M_dom / area),
                "force_scale_N": Fscale, "domain_d": [prob.length, prob.depth],
                "top": f.top, "initial_outer_updates": outer0, "initial_remainder": _finite(settle_rem),
-               "initial_forces_N": [F * Fscale for F in F_outer], "froude_squared": froude2,
+               "initial_forces_N": [F * Fscale for F in F_outer], "initial_pressure_residuals": P_res,
+               "froude_squared": froude2,
                "inertia_coefficient": f.inertia * froude2,
                "solid_mass_balance_defect": float(abs(M_dom - M_start - M_in + M_out) / M_start), **extra_top},
         files=files,

@@ -91,6 +91,10 @@ SETTINGS: dict[str, Field] = {
                               "fine meshes they can swing without settling, docs/localisation.md)", choices=("remainder", "all")),
     "initial_outer": Field(int, 30, "", "most pressure updates that settle the initial state before the "
                            "march starts", low=1, high=1000),
+    "initial_anderson": Field(int, 0, "", "depth m of the Anderson acceleration of the initial state's pressure "
+                              "updates (0 = plain relaxed updates, which on fine meshes can swing without settling; m > 0 "
+                              "stops once the force's last two changes are below tolerance); docs/localisation.md",
+                              low=0, high=50),
     "augmentation": Field(float, 1.0, "", "ALG2 augmentation r in units of mu_s rho g max(-z, h) / (v/d) "
                           "(the local yield stress over the rate scale)", low=1e-3, high=1e3),
     "pressure_floor": Field(float, 0.0, "rho g d", "no-tension cut-off: the yield stress uses "

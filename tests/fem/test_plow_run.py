@@ -36,6 +36,9 @@ def test_result_contract(short_run):
     n, rem = r.extra["initial_outer_updates"], r.extra["initial_remainder"]
     assert 3 <= n <= sc.fem.initial_outer
     assert n == sc.fem.initial_outer or (rem is not None and rem < sc.fem.tolerance)
+    # one held-pressure residual per update, the first (from the hydrostatic guess) the largest
+    res = r.extra["initial_pressure_residuals"]
+    assert len(res) == n and all(np.isfinite(res)) and res[0] == max(res)
 
 
 def test_files_written(short_run):
@@ -166,3 +169,22 @@ def test_a_stalled_step_is_reported_with_its_floor(monkeypatch):
     floor = float(re.search(r"stalls at ([0-9.e+-]+)", msg).group(1))
     stopped = int(re.search(r"stopped at (\d+)", msg).group(1))
     assert floor > 1e-9 and stopped < 20000, msg
+
+
+def test_accelerated_settling_approaches_the_held_pressure_faster():
+    """fem.initial_anderson: Anderson-accelerated pressure updates of the initial state (csplow.fem.alg2.HeldPressure)
+    against the plain relaxed ones, ten updates each from the same hydrostatic guess on a coarse mesh. The plain
+    updates contract steadily (the relaxed residual ‖T(x) − x‖/‖T(x)‖ falls every update, to 0.052 here); the
+    accelerated ones reach 0.02, less than 0.6 of it. Neither settles: on this scene at h = 0.2 and 0.14 d both go
+    on swinging over 60 updates
+    (docs/localisation.md, "The first solve settled")."""
+    res = {}
+    for m in (0, 3):
+        sc = load_scene("paper-bulk").with_values({"model": "fem", "fem.mesh_h": 0.25, "fem.max_steps": 1,
+                                                   "fem.initial_anderson": m, "fem.initial_outer": 10,
+                                                   "fem.initial_settling": "all"})
+        r = run(sc)
+        assert r.extra["initial_outer_updates"] == 10
+        res[m] = np.array(r.extra["initial_pressure_residuals"])
+    assert np.all(np.diff(res[0]) < 0)
+    assert res[3][-1] < 0.6 * res[0][-1]
