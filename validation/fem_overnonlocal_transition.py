@@ -110,7 +110,9 @@ RUNS = {"upwind": {0.25: {0.1: ["onl-m2-local-l0.05"], 0.07: ["onl-m2-local-l0.0
                                              "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0c",
                                              "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0d",
                                              "onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.035-phi0f",
-                                             "onl-m2-local-l0.05-muscl-dt0.0625-h0.035"]},
+                                             "onl-m2-local-l0.05-muscl-dt0.0625-h0.035"],
+                                     # the loose bed (φ0 = 0.58) on a fourth level
+                                     0.025: ["onl-m2-local-l0.05-muscl-dtfix0.0021875-h0.025-phi0"]},
                   # φ0 = 0.63 on four levels at the Δt where h = 0.035 d's force and band are those of half of it
                   fixed(0.004375): {0.07: ["onl-m2-local-l0.05-muscl-dtfix0.004375-h0.07"],
                                     0.05: ["onl-m2-local-l0.05-muscl-dtfix0.004375-h0.05"],
