@@ -327,7 +327,9 @@ def test_fem_band_profile_quick_reads_the_frames_as_the_study_probes_them():
     interpolated linearly, matches the study's own P2 probe of the same step within 0.05 v (the P1 interpolant of a
     P2 field whose speed falls by ~0.8 v over ~4 elements: h²|s''|/8 ≈ 0.03 v), and the mean profile's crossings
     lie outwards in the order of their levels (90, 50, 10, 1 % of U_in: the speed falls monotonically across the
-    band)."""
+    band). The loose bed (φ0 = 0.58) compacts where it is sheared and never past φc = 0.603 (the implicit dilatancy
+    stops at φ_eq(I) ≤ φc, the MUSCL transport is bounded): the packing's mean over the wedge and over the band's zone
+    lies in [φ0, φc], the wedge's above φ0."""
     start = time.time()
     run_script("validation/fem_band_profile.py", "--quick")
     doc = fresh_json(FIG / "fem_band_profile_quick.json", start)
@@ -336,6 +338,8 @@ def test_fem_band_profile_quick_reads_the_frames_as_the_study_probes_them():
     assert row["last_frame_vs_p2_max"] < 0.05
     assert 0.5 < row["U_in"] < 1.2
     assert row["x_90"] < row["x_50"] < row["x_10"] < row["x_01"]
+    assert all(0.58 - 1e-9 <= row[k] <= 0.603 + 1e-9 for k in ("phi_wedge", "phi_band_zone"))
+    assert row["phi_wedge"] > 0.58 + 1e-4
     assert (FIG / "fem_band_profile_quick.png").stat().st_mtime >= start - 1.0
 
 

@@ -8,7 +8,8 @@ reaches past the probe line"), and w spans all three; a profile that converges u
 a width that does. This reads the runs' field frames (fem_fields.xdmf, written every ``fem.output_interval`` of
 travel) and draws, per run, the mean and the 10–90 % range over the frames of the second half of the lab speed
 s = |u + v e_x| / v on the line, with the positions where the mean falls to 90, 50, 10 and 1 % of the wedge's
-speed U_in. Lengths in plate depths d from the plate, speeds in v; d and v are the run's own (its checkpoint's
+speed U_in, and the packing's mean over the wedge and over the zone the band crosses (REGIONS). Lengths in plate
+depths d from the plate, speeds in v; d and v are the run's own (its checkpoint's
 scene). The velocity is read at the mesh's vertices (its P2 values there) and interpolated linearly, so
 on the coarsest levels the profile is the vertex interpolant's, not the P2 field's (the --quick test bounds
 the difference on h = 0.14 d).
@@ -39,6 +40,9 @@ from csplow.fem.band import Z_LINE, band_width, resolved_front
 ROOT = Path(__file__).resolve().parents[1]
 FIG = ROOT / "docs" / "figures"
 LEVELS = (0.9, 0.5, 0.1, 0.01)  # fractions of U_in whose outermost crossings the table gives
+# regions above the tip's depth (x from the plate, in d) whose area-weighted mean packing each frame gives: the wedge
+# the plate pushes, and the zone ahead of it that the band crosses (where a loose bed compacts)
+REGIONS = {"phi_wedge": (0.0, 1.0), "phi_band_zone": (1.0, 2.0)}
 N_PROBE = 601
 
 
@@ -56,8 +60,9 @@ def run_meta(folder):
 
 
 def frames(folder, d, v, z=Z_LINE, n=N_PROBE):
-    """(x/d on the line, [(travel/d, s/v on the line) per frame]) from a run's fem_fields.xdmf: the lab speed
-    along z (in d) from the plate to the domain's end, linear between the vertices.
+    """(x/d on the line, [(travel/d, s/v on the line, {region: mean φ}) per frame]) from a run's fem_fields.xdmf: the
+    lab speed along z (in d) from the plate to the domain's end, linear between the vertices, and the packing's
+    area-weighted mean over each of REGIONS (cells by their centroid).
 
     The fields are in the plate's frame (the bed streams past at −v e_x), in metres and m/s."""
     import meshio
@@ -65,15 +70,24 @@ def frames(folder, d, v, z=Z_LINE, n=N_PROBE):
 
     with meshio.xdmf.TimeSeriesReader(str(Path(folder) / "fem_fields.xdmf")) as reader:
         points, cells = reader.read_points_cells()
-        tri = Triangulation(points[:, 0] / d, points[:, 1] / d, next(c.data for c in cells if c.type == "triangle"))
+        k_tri = next(k for k, c in enumerate(cells) if c.type == "triangle")
+        conn = cells[k_tri].data
+        tri = Triangulation(points[:, 0] / d, points[:, 1] / d, conn)
         xs = np.linspace(0.0, points[:, 0].max() / d * (1.0 - 1e-9), n)
+        c = points[conn, :2].mean(axis=1) / d
+        a = points[conn, :2] / d
+        area = 0.5 * np.abs((a[:, 1, 0] - a[:, 0, 0]) * (a[:, 2, 1] - a[:, 0, 1])
+                            - (a[:, 2, 0] - a[:, 0, 0]) * (a[:, 1, 1] - a[:, 0, 1]))
+        masks = {name: (c[:, 0] > x0) & (c[:, 0] < x1) & (c[:, 1] > -1.0) for name, (x0, x1) in REGIONS.items()}
         out = []
         for k in range(reader.num_steps):
-            t, point_data, _ = reader.read_data(k)
+            t, point_data, cell_data = reader.read_data(k)
             u = point_data["u"] / v
             s = np.hypot(LinearTriInterpolator(tri, u[:, 0] + 1.0)(xs, np.full(n, z)).filled(np.nan),
                          LinearTriInterpolator(tri, u[:, 1])(xs, np.full(n, z)).filled(np.nan))
-            out.append((float(t) * v / d, s))
+            phi = cell_data["phi"][k_tri]
+            out.append((float(t) * v / d, s, {name: float(np.sum(phi[m] * area[m]) / np.sum(area[m]))
+                                              for name, m in masks.items()}))
     return xs, out
 
 
@@ -101,13 +115,16 @@ def profile(label, folder, start=0.5):
     d, v, steps = run_meta(folder)
     xs, fr = frames(folder, d, v)
     last = fr[-1][0]
-    keep = [s for x, s in fr if x >= start * last - 1e-9]
+    keep = [s for x, s, _ in fr if x >= start * last - 1e-9]
     S = np.array(keep)
     mean = np.nanmean(S, axis=0)
     row = {"run": label, "folder": str(folder), "frames": len(keep), "travel_d": last, "from_d": start * last,
            **crossings(xs, mean)}
     lo, hi = np.nanquantile(S, 0.1, axis=0), np.nanquantile(S, 0.9, axis=0)
     row["spread"] = float(np.nanmean(hi - lo))
+    for name in REGIONS:
+        vals = [ph[name] for x, _, ph in fr if x >= start * last - 1e-9]
+        row[name], row[name + "_std"] = float(np.mean(vals)), float(np.std(vals))
     # the record's steps are equal in travel, so the same share of them is the same travel
     thetas = [st["theta"] for st in steps[int(start * len(steps)):] if st.get("theta") is not None]
     row["theta_deg"] = float(np.mean(thetas)) if thetas else None
@@ -135,14 +152,18 @@ def write(tag, rows, curves, command, start):
              "falls to NN % of U_in; w_x = x_10 − x_90 of the mean profile, w = w_x sin θ (θ the record's mean band "
              "angle over the same travel).", "",
              "The change: the mean profile's rms and largest difference from the run in the row above (in v), beside "
-             "the frames' own spread (the mean over x of the 10–90 % range).", "",
-             "| run | frames | U_in | x_90 | x_50 | x_10 | x_01 | w_x | θ [°] | w | change rms, max | frames' spread |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "the frames' own spread (the mean over x of the 10–90 % range). φ̄: the packing's area-weighted mean above "
+             "the tip's depth in the wedge (0 < x < 1 d) and in the zone the band crosses (1–2 d), mean ± standard "
+             "deviation over the same frames.", "",
+             "| run | frames | U_in | x_90 | x_50 | x_10 | x_01 | w_x | θ [°] | w | change rms, max | frames' spread "
+             "| φ̄ wedge | φ̄ 1–2 d |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         change = f"{fmt(r['change_rms'])}, {fmt(r['change_max'])}" if "change_rms" in r else "—"
         lines.append(f"| {r['run']} | {r['frames']} | {fmt(r['U_in'])} | {fmt(r['x_90'])} | {fmt(r['x_50'])} | "
                      f"{fmt(r['x_10'])} | {fmt(r['x_01'])} | {fmt(r['w_x'])} | {fmt(r['theta_deg'], '.1f')} | "
-                     f"{fmt(r['w'])} | {change} | {fmt(r['spread'])} |")
+                     f"{fmt(r['w'])} | {change} | {fmt(r['spread'])} | "
+                     + " | ".join(f"{r[k]:.4f} ± {r[k + '_std']:.4f}" for k in REGIONS) + " |")
     tmp["md"].write_text("\n".join(lines) + "\n")
     import matplotlib
     matplotlib.use("Agg")

@@ -407,10 +407,14 @@ class HeldPressure:
     a map x -> T(x) of the held x = (p_y, σ_n) to the ones of its solution, and each solve hands on the relaxed
     G(x) = (1 − ω) x + ω T(x). Plain (``m`` = 0) the settling takes G's iterates; on the rough plate's finer
     meshes they swing, undamped, with a period of some 50 updates (docs/localisation.md, "The first solve
-    settled"): an eigenvalue of G's linearisation near the unit circle, which no ω in (0, 1] takes inside it
-    when T's eigenvalue sits near 1 + 0.25i. With ``m`` > 0 the updates are Anderson-accelerated
-    (:class:`Anderson` on G, L2-weighted by the quadrature and plate weights ``w``, ``w_b``): on a linear map a
-    Krylov method, which removes a rotating mode in a few updates as well as a slow real one.
+    settled"): an eigenvalue of G's linearisation on the unit circle. From the swing's period and constant
+    amplitude T's eigenvalue is about 0.98 + 0.25i, for which the best ω (0.26) still leaves a modulus of
+    0.998. With ``m`` > 0 the updates are Anderson-accelerated (:class:`Anderson` on G, L2-weighted by the
+    quadrature and plate weights ``w``, ``w_b``): on a linear map a Krylov method, which removes a rotating mode
+    in a few updates as well as a slow real one. On the plow it narrows the swing (4x on h = 0.1 d, 1.3x on
+    h = 0.05 d) but does not end it: T is not smooth where the held pressure decides whether an element at the
+    flowing zone's edge yields, and the residual stops at 0.2-1.4 % (docs/localisation.md, "Accelerating the
+    settling").
 
     ``update`` records the relative residual ‖T(x) − x‖ / ‖T(x)‖ of each update. With acceleration the force's
     changes no longer shrink geometrically (``settling_remainder`` does not apply): ``remainder`` is the larger
