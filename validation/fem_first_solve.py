@@ -55,6 +55,7 @@ DISTANCE_D = 6.0  # the studies' drag, which sets the domain's length ahead of t
 Z_CUTS = (-0.25, -0.5, -0.75, -0.9, -0.95, -1.0)  # depths (d) of the plate load F(z)
 LEVELS = (0.1, 0.07, 0.05, 0.035, 0.025)
 QUICK_LEVELS = (0.14, 0.1)
+SWING_FROM = 20  # settling updates that reach the swing from the hydrostatic guess (docs/localisation.md)
 
 
 def load_from_surface(z_dof, R, cuts=Z_CUTS):
@@ -145,6 +146,24 @@ def _remainder(row):
     return "—" if v == "—" else ("not settled" if v is None else f"{v:.1e}")
 
 
+def swing(row, rise=SWING_FROM):
+    """Over a settling record's updates after the first ``rise`` (those that take the force from the hydrostatic
+    guess to its swing): min, max, peak to peak relative to the mean, mean, and the held-pressure residuals' range
+    (None where the record predates them); None for records of ``2 rise`` updates or fewer.
+
+    >>> r = {"settle_forces": [1.0] * 20 + [2.0, 3.0, 2.0, 1.0] * 6, "settle_pressure_residuals": [0.5] * 20 + [0.01, 0.02] * 12}
+    >>> w = swing(r); (w["n"], w["min"], w["max"], w["mean"], w["peak_to_peak"], w["residual"])
+    (44, 1.0, 3.0, 2.0, 1.0, (0.01, 0.02))
+    """
+    F = np.asarray(row.get("settle_forces") or [], dtype=float)
+    if F.size <= 2 * rise:
+        return None
+    G, R = F[rise:], (row.get("settle_pressure_residuals") or [])[rise:]
+    return {"n": int(F.size), "min": float(G.min()), "max": float(G.max()), "mean": float(G.mean()),
+            "peak_to_peak": float((G.max() - G.min()) / G.mean()),
+            "residual": (float(min(R)), float(max(R))) if len(R) else None}
+
+
 def _order(p):
     return "—" if p is None else f"{p:.2f}"
 
@@ -170,6 +189,16 @@ def markdown(rows, conv, meta):
         L.append(f"| {r['law']} | {r['phi0']:g} | {r['dt']:g} | {r['h']:g} | {r.get('elements', '—')} | "
                  f"{r.get('plate_dofs', '—')} | {r.get('settle_updates', '—')} | {_remainder(r)} | "
                  f"{r.get('iterations', '—')} | {r['cpu_s']:.0f} | {r['error'] or ''} |")
+    sw = [(r, swing(r)) for r in sorted(rows, key=lambda r: (r["law"], r["phi0"], r["dt"], -r["h"])) if swing(r)]
+    if sw:
+        L += ["", f"The settling's swing: the force over the updates after the first {SWING_FROM}, and the held-pressure "
+              "residual ‖T(x) − x‖/‖T(x)‖ over them (csplow.fem.alg2.HeldPressure).", "",
+              "| law | φ0 | Δt | h | updates | min – max | peak to peak | mean | held-pressure residual |",
+              "|---|---|---|---|---|---|---|---|---|"]
+        for r, w in sw:
+            res = "—" if w["residual"] is None else f"{w['residual'][0]:.1e} – {w['residual'][1]:.1e}"
+            L.append(f"| {r['law']} | {r['phi0']:g} | {r['dt']:g} | {r['h']:g} | {SWING_FROM + 1}–{w['n']} | "
+                     f"{w['min']:.4f} – {w['max']:.4f} | {100 * w['peak_to_peak']:.2f} % | {w['mean']:.4f} | {res} |")
     return "\n".join(L) + "\n"
 
 

@@ -411,9 +411,9 @@ class HeldPressure:
     amplitude T's eigenvalue is about 0.98 + 0.25i, for which the best ω (0.26) still leaves a modulus of
     0.998. With ``m`` > 0 the updates are Anderson-accelerated (:class:`Anderson` on G, L2-weighted by the
     quadrature and plate weights ``w``, ``w_b``): on a linear map a Krylov method, which removes a rotating mode
-    in a few updates as well as a slow real one. On the plow it narrows the swing (4x on h = 0.1 d, 1.3x on
+    in a few updates as well as a slow real one. On the plow it narrows the swing (5x on h = 0.1 d, 1.3x on
     h = 0.05 d) but does not end it: T is not smooth where the held pressure decides whether an element at the
-    flowing zone's edge yields, and the residual stops at 0.2-1.4 % (docs/localisation.md, "Accelerating the
+    flowing zone's edge yields, and the residual stops at 0.1-1.4 % (docs/localisation.md, "Accelerating the
     settling").
 
     ``update`` records the relative residual ‖T(x) − x‖ / ‖T(x)‖ of each update. With acceleration the force's
