@@ -688,9 +688,13 @@ class ALG2:
         if aa is not None:  # the state handed on is the plain iterate whose residual was measured
             q, lam, (lam_b, s_b) = q_plain, lam_plain, plain_b
             gd = SQ2 * np.sqrt((q**2).sum(0))
+        lag = None
         if self.lag_pressure and converged:
             w_ = self.relax
-            py = (1.0 - w_) * py + w_ * np.maximum(self._yield_pressure(p), self.p_floor)
+            target = np.maximum(self._yield_pressure(p), self.p_floor)
+            # how far the held yield pressure was from this solution's: ‖T(x) − x‖/‖T(x)‖, L2 over the quadrature
+            lag = float(np.sqrt(np.sum(D.w * (target - py) ** 2) / max(np.sum(D.w * target**2), 1e-300)))
+            py = (1.0 - w_) * py + w_ * target
             if mu_w > 0:
                 pn = (1.0 - w_) * pn + w_ * self.wall_normal_stress(u, p, q, lam, py, f_eff(u))
         f_end = f_eff(u)
@@ -701,6 +705,7 @@ class ALG2:
                 "stalled_at": watch.floor,
                 "F_x_toe": self.force(u, p, q, lam, f_end, toe=True)[0],
                 "t_solve": t_solve, "t_pointwise": t_point,
+                "pressure_lag": lag,
                 "fluidity_newton": (fl.newton_iterations - newton0) if fl is not None else 0,
                 "anderson_restarts": aa.restarts if aa is not None else 0}
         return state, info

@@ -312,6 +312,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         writer = _Fields(prob, out, scene, moving=moving, resume=resume)
     T, Xp, FX, FZ, TH, ETA = [], [], [], [], [], []
     iters, t_solve, t_point, t_trans, nsub_tot, n_fluidity = [], 0.0, 0.0, 0.0, 0, 0
+    lags = []  # per recorded step: the held yield pressure's distance from its solve's (ALG2 info's pressure_lag)
     V_out = M_out = M_in = 0.0
     next_out = 0.0
     n_ck = -1  # the recorded step the checkpoint holds (its transport is still to be done)
@@ -326,6 +327,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
         state.setdefault("g", None)
         T, Xp, FX, FZ, TH, ETA = (list(arrs["record"][k]) for k in range(6))
         iters = [int(i) for i in arrs["iterations"]]
+        # (checkpoints from before the lag was recorded: NaN for their steps)
+        lags = [float(v) for v in arrs["pressure_lag"]] if "pressure_lag" in arrs else [math.nan] * len(iters)
         t_solve, t_point, t_trans, nsub_tot, n_fluidity = (c[k] for k in ("t_solve", "t_point", "t_trans",
                                                                            "transport_substeps", "n_fluidity"))
         V_out, M_out, M_in, next_out = c["V_out"], c["M_out"], c["M_in"], c["next_out"]
@@ -355,7 +358,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
 
     def checkpoint(n):
         arrays = {"phi": phi, "record": np.array([T, Xp, FX, FZ, TH, ETA], dtype=float),
-                  "iterations": np.array(iters, dtype=np.int64),
+                  "iterations": np.array(iters, dtype=np.int64), "pressure_lag": np.array(lags, dtype=float),
                   **{f"state_{k}": np.asarray(val) for k, val in state.items() if val is not None}}
         if solver.fluidity is not None:
             arrays.update({f"fluidity_{k}": a for k, a in solver.fluidity.checkpoint_state().items()})
@@ -405,6 +408,7 @@ def run(scene, out_dir=None, progress=False, on_step=None):
                                            phi_dilatancy=phi_psi)
                 iters.append(0)
                 tally(info, state, n, n * dt)
+                lags.append(math.nan if info["pressure_lag"] is None else info["pressure_lag"])
                 t_n = n * dt
                 theta, x_half, speed = band_geometry(prob, state["u"], f.band_threshold)
                 T.append(t_n)
@@ -529,7 +533,8 @@ def run(scene, out_dir=None, progress=False, on_step=None):
               "assembly_seconds": solver.setup_seconds, "solve_seconds": t_solve,
               "pointwise_seconds": t_point, "transport_seconds": t_trans, "transport_substeps": nsub_tot,
               **cost_top},
-        extra={"iterations_per_step": iters, "band_threshold_v": f.band_threshold, "phi_final_range":
+        extra={"iterations_per_step": iters, "pressure_lag_per_step": [_finite(v) for v in lags],
+               "band_threshold_v": f.band_threshold, "phi_final_range":
                [float(phi.min()), float(phi.max())], "mean_phi_final": float(M_dom / area),
                "force_scale_N": Fscale, "domain_d": [prob.length, prob.depth],
                "top": f.top, "initial_outer_updates": outer0, "initial_remainder": _finite(settle_rem),
@@ -576,7 +581,7 @@ def settling_remainder(F):
 
 
 def _finite(x):
-    """x, or None where it is infinite (JSON has no infinity)."""
+    """x, or None where it is not finite (JSON has no infinity and no NaN)."""
     return float(x) if np.isfinite(x) else None
 
 

@@ -39,6 +39,10 @@ def test_result_contract(short_run):
     # one held-pressure residual per update, the first (from the hydrostatic guess) the largest
     res = r.extra["initial_pressure_residuals"]
     assert len(res) == n and all(np.isfinite(res)) and res[0] == max(res)
+    # every recorded step says how far its held yield pressure was from its solution's (relative, L2): a few %
+    # at this Δt = 0.08 d/v, where the pressure moves between steps
+    lag = r.extra["pressure_lag_per_step"]
+    assert len(lag) == len(r.t) and all(v is not None and 0.0 <= v < 0.2 for v in lag)
 
 
 def test_files_written(short_run):
