@@ -360,6 +360,28 @@ def window_errors(row):
         return None, None, None
 
 
+def mean_force_error(row):
+    """(SE of ⟨F⟩, m) over the second half of a complete run's record, by batch means over its m
+    load–release cycles (:func:`csplow.analysis.mean_force_standard_error`), whether or not the force
+    oscillates: a settings change that moves the mean force is weighed against it; (None, None) below two
+    cycles or for an incomplete run. A sawtooth whose every cycle has the same mean has none:
+
+    >>> x = np.linspace(0.0, 3.999, 4000)
+    >>> saw = {"complete": True, "x_d": list(x), "F": list(2.0 + 0.1 * np.mod(x, 0.5))}
+    >>> mean_force_error(saw), mean_force_error({**saw, "complete": False})
+    ((0.0, 2), (None, None))
+    """
+    if not row.get("complete"):
+        return None, None
+    x, F = _second_half(row)
+    try:
+        FD = analysis.drag_force(x, F)
+        se = analysis.mean_force_standard_error(x, F, F_D=FD)
+        return (None, None) if se is None else (se, analysis.event_crossings(x, FD).size - 1)
+    except analysis.AnalysisError:
+        return None, None
+
+
 def welch(change, a, b):
     """(t, p) of a change between two estimates with standard errors and cycle counts a = (SE₁, m₁),
     b = (SE₂, m₂): Welch's t = change/√(SE₁² + SE₂²) with the Welch–Satterthwaite degrees of freedom from
@@ -431,8 +453,8 @@ def run_commit(meta, row):
 def compare_markdown(studies):
     """The runs (φ0, law, h) that every study in ``studies`` ([(tag, stored json), ...]) holds, one row per
     study: what its settings change (--set, Δt, drag), ⟨F⟩, σ_F ± SE, ΔL ± SE, the cycles m, the ALG2
-    iterations and the CPU time, and the change of σ_F and ΔL from the first study with Welch's t and p
-    (:func:`welch`). ``None`` if they share no run."""
+    iterations and the CPU time, and the change of ⟨F⟩ (± its SE, :func:`mean_force_error`), σ_F and ΔL
+    from the first study with Welch's t and p (:func:`welch`). ``None`` if they share no run."""
     keyed = [{(r["phi0"], r["law"], r["h"]): r for r in st["runs"] if r["complete"]} for _, st in studies]
     shared = sorted(set.intersection(*(set(k) for k in keyed)), key=lambda k: (-k[0], k[1], -k[2]))
     if not shared:
@@ -441,17 +463,21 @@ def compare_markdown(studies):
          f"{' '.join(t for t, _ in studies[1:])}`): the same runs in each study, over the second half of the drag; "
          "F in ρgWd², ΔL in d; SE by batch means over the m load–release cycles of the window; t and p: Welch's "
          "test of the change from the first row of each case (p ≳ 0.05: within the windows' sampling error).", "",
-         "| φ0 | law | h/d | study | commit | settings | ⟨F⟩ | σ_F ± SE | ΔL/d ± SE | m | change of σ_F (t; p) | change of ΔL (t; p) "
-         "| ALG2 its | CPU [s] |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "| φ0 | law | h/d | study | commit | settings | ⟨F⟩ ± SE | σ_F ± SE | ΔL/d ± SE | m | change of ⟨F⟩ (t; p) "
+         "| change of σ_F (t; p) | change of ΔL (t; p) | ALG2 its | CPU [s] |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for key in shared:
         rows = [k[key] for k in keyed]
-        ref, eref = rows[0], window_errors(rows[0])
+        ref, eref, fref = rows[0], window_errors(rows[0]), mean_force_error(rows[0])
         for (tag, st), r in zip(studies, rows):
             m = st["meta"]
             sets = ", ".join(f"{k} = {v}" for k, v in m.get("overrides", {}).items()) or "defaults"
             dt = f"Δt = {m['dt_per_h']:g} h" if m.get("dt_per_h") else f"Δt = {m.get('dt_d')} d/v"
             se_s, se_l, cyc = window_errors(r)
-            cells = []
+            se_F, m_F = mean_force_error(r)
+            change = r["F_mean"] - ref["F_mean"]
+            t, p = welch(change, (se_F, m_F), fref)
+            cells = ["—" if r is ref else f"{change:+.4f} ({_f(t, '+.1f')}; {_f(p, '.2g')})"]
             for q, pick in (("sigma_F", 0), ("delta_L_d", 1)):
                 if r is ref or r.get(q) is None or ref.get(q) is None or not oscillates(r):
                     cells.append("—")
@@ -464,7 +490,8 @@ def compare_markdown(studies):
                   f"{r['delta_L_d']:.3f}" + (f" ± {se_l:.3f}" if se_l is not None else ""))
             L.append(f"| {key[0]:.4g} | {key[1]} | {key[2]:g} | {tag} | {run_commit(m, r)} | "
                      f"{sets}; {dt}, {m['distance_d']:g} d | "
-                     f"{r['F_mean']:.4f} | {sig} | {dl} | {_f(cyc, 'd')} | {cells[0]} | {cells[1]} | "
+                     f"{r['F_mean']:.4f}" + (f" ± {se_F:.4f}" if se_F is not None else "") +
+                     f" | {sig} | {dl} | {_f(cyc if cyc is not None else m_F, 'd')} | {' | '.join(cells)} | "
                      f"{r.get('iterations', '—')} | {_f(r.get('cpu_s'), '.0f')} |")
     return "\n".join(L) + "\n"
 
