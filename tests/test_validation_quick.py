@@ -129,7 +129,8 @@ def test_fem_mesh_convergence_merges_only_studies_run_alike():
     """--replot --merge TAG puts a later study's finer level into a study's table, orders and figure; the
     merge itself (its docstring's examples: levels and φ0 joined, a second merge of the tag replacing its
     runs, other settings refused) and, from the command line, a merge of a study run with another law
-    (events-dt-a0: no over-dilation) or without --replot: exit 2, the difference named, nothing written."""
+    (events-dt-a0: no over-dilation) or without --replot, and a --travel cut without --compare or of no
+    length: exit 2, the difference named, nothing written."""
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.run([sys.executable, "-m", "doctest", "-v", "validation/fem_mesh_convergence.py"], cwd=ROOT,
                           env=env, capture_output=True, text=True, timeout=120)
@@ -140,7 +141,10 @@ def test_fem_mesh_convergence_merges_only_studies_run_alike():
                         "material.phi_eq_slope"),
                        (["--tag", "events-dt", "--merge", "events-dt-h0.035"], "give them with --replot"),
                        (["--tag", "events-dt", "--compare", "events-dt-h0.035"], "give them with --replot"),
-                       (["--replot", "--tag", "events-dt-h0.035", "--compare", "events-dt-a0-h0.05"], "share no run")):
+                       (["--replot", "--tag", "events-dt-h0.035", "--compare", "events-dt-a0-h0.05"], "share no run"),
+                       (["--replot", "--tag", "events-dt", "--travel", "2"], "give it with --replot --compare"),
+                       (["--replot", "--tag", "events-dt", "--compare", "events-dt-h0.035", "--travel", "-1"],
+                        "a plate travel in d > 0")):
         proc = subprocess.run([sys.executable, "validation/fem_mesh_convergence.py", *args], cwd=ROOT, env=env,
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2, proc.stderr

@@ -7,7 +7,7 @@ xi = A d_g / sqrt(|mu - mu_qs|), A = material.nonlocal_A). See docs/localisation
     nice python validation/fem_mesh_convergence.py [--quick] [--scene paper-bulk] [--laws local filtered nonlocal]
            [--levels 0.14 0.1 0.07 0.05] [--phi0 0.62 0.58] [--filter-length 0.2] [--distance 2.0]
            [--time-step 0.1] [--top fixed] [--set KEY=VALUE --tag NAME] [--add] [--jobs 2] [--probe-to 1.8] [--replot]
-           [--replot --tag NAME --merge TAG] [--replot --tag NAME --compare TAG ...]
+           [--replot --tag NAME --merge TAG] [--replot --tag NAME --compare TAG ... [--travel X]]
 
 Writes docs/figures/fem_mesh_convergence[_<scene>].{json,md,png} (no suffix for paper-bulk; --quick:
 ..._quick.*; --compare: ..._<tag>_compare.md, the runs the studies share side by side). --top overrides the scene's fem.top (the study uses the fixed top: the band-width question
@@ -236,16 +236,7 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
         for k in ("gd99", "gd_band", "I_band", "rate_strengthening_band"):
             vals = [s_[k] for s_, keep in zip(st, half) if keep and s_.get(k) is not None]
             row[k] = float(np.mean(vals)) if vals else None
-        Fh, xh = np.asarray(F)[half], np.asarray(x)[half]
-        row["F_mean"] = float(Fh.mean())
-        try:
-            FD = analysis.drag_force(xh, Fh)
-            row["sigma_F"] = analysis.sigma_F(FD)
-            dL, nc = analysis.oscillation_length(xh, FD)
-            row["delta_L_d"], row["n_crossings"] = dL, nc
-        except analysis.AnalysisError as exc:
-            row["sigma_F"], row["delta_L_d"], row["n_crossings"] = None, None, 0
-            row["analysis_note"] = str(exc)
+        row.update(force_statistics(np.asarray(x)[half], np.asarray(F)[half]))
     if rec.profile is not None:
         xs, s, th = rec.profile
         keep = slice(None, None, 4)
@@ -255,6 +246,48 @@ def one(scene, phi0, h, law, filter_length, distance_d, time_step, max_steps=0, 
 
 
 # ------------------------------------------------------------------------------------------ orders
+def force_statistics(x, F):
+    """⟨F⟩, σ_F and ΔL (with its crossings) of a window of a force record (x in d), by csplow.analysis; where
+    the window cannot be analysed σ_F and ΔL are None and ``analysis_note`` says why."""
+    out = {"F_mean": float(np.mean(F))}
+    try:
+        FD = analysis.drag_force(x, F)
+        dL, nc = analysis.oscillation_length(x, FD)
+        out.update(sigma_F=analysis.sigma_F(FD), delta_L_d=dL, n_crossings=nc)
+    except analysis.AnalysisError as exc:
+        out.update(sigma_F=None, delta_L_d=None, n_crossings=0, analysis_note=str(exc))
+    return out
+
+
+def cut_at(row, travel):
+    """A run's row as if its drag had stopped at plate travel ``travel`` d: its per-step records cut there and
+    ⟨F⟩, σ_F, ΔL taken again over the second half of what is left (:func:`force_statistics`), so that a
+    longer run's first part is compared with a shorter run over the same window; complete only where the run
+    reached ``travel`` (within a step). What the cut does not recompute (band width, dense share, ALG2
+    iterations, CPU) is dropped.
+
+    >>> x = np.linspace(0.0, 6.0, 601)
+    >>> row = {"phi0": 0.6, "law": "local", "h": 0.1, "complete": True, "x_d": list(x), "F": list(1.0 + x),
+    ...        "iterations": 9000}
+    >>> c = cut_at(row, 2.0)
+    >>> round(c["F_mean"], 3), c["complete"], c["iterations"], round(cut_at(row, 6.5)["F_mean"], 3)
+    (2.5, True, None, 5.5)
+    >>> cut_at(row, 6.5)["complete"]
+    False
+    """
+    x = np.asarray(row.get("x_d", ()), float)
+    if x.size < 2:
+        return {**row, "complete": False}
+    n = int(np.searchsorted(x, travel + 1e-9 * max(1.0, travel), side="right"))
+    keep = {k: row[k][:n] for k in ("x_d", "F", "theta_deg", "w_steps", "eta_resolved_d") if k in row}
+    half = x[:n] >= 0.5 * x[n - 1]
+    out = {k: v for k, v in row.items() if k in ("phi0", "h", "law", "filter_length", "dt", "elements", "dofs")}
+    out.update(keep, steps=n, travel_d=float(x[n - 1]), iterations=None, cpu_s=None,
+               complete=bool(row.get("complete") and x[n - 1] >= travel - 1.01 * (x[1] - x[0])))
+    out.update(force_statistics(x[:n][half], np.asarray(row["F"], float)[:n][half]))
+    return out
+
+
 def observed_order(h, q):
     """Richardson order from three levels (h decreasing); None where undefined (non-monotone, flat)."""
     d1, d2 = q[0] - q[1], q[1] - q[2]
@@ -450,17 +483,23 @@ def run_commit(meta, row):
     return meta.get("commit") or "?"
 
 
-def compare_markdown(studies):
+def compare_markdown(studies, travel=None):
     """The runs (φ0, law, h) that every study in ``studies`` ([(tag, stored json), ...]) holds, one row per
     study: what its settings change (--set, Δt, drag), ⟨F⟩, σ_F ± SE, ΔL ± SE, the cycles m, the ALG2
     iterations and the CPU time, and the change of ⟨F⟩ (± its SE, :func:`mean_force_error`), σ_F and ΔL
-    from the first study with Welch's t and p (:func:`welch`). ``None`` if they share no run."""
-    keyed = [{(r["phi0"], r["law"], r["h"]): r for r in st["runs"] if r["complete"]} for _, st in studies]
+    from the first study with Welch's t and p (:func:`welch`). With ``travel`` (in d) every run is first cut
+    there (:func:`cut_at`): the window is travel/2 … travel. ``None`` if they share no run."""
+    cut = (lambda r: r) if travel is None else (lambda r: cut_at(r, travel))
+    keyed = [{(r["phi0"], r["law"], r["h"]): c for r in st["runs"] for c in (cut(r),) if c["complete"]}
+             for _, st in studies]
     shared = sorted(set.intersection(*(set(k) for k in keyed)), key=lambda k: (-k[0], k[1], -k[2]))
     if not shared:
         return None
     L = [f"Side by side (`fem_mesh_convergence.py --replot --tag {studies[0][0]} --compare "
-         f"{' '.join(t for t, _ in studies[1:])}`): the same runs in each study, over the second half of the drag; "
+         f"{' '.join(t for t, _ in studies[1:])}" + (f" --travel {travel:g}" if travel is not None else "") +
+         "`): the same runs in each study, over the second half of the drag" +
+         (f" cut at {travel:g} d ({travel / 2:g} … {travel:g} d of travel; ALG2 iterations and CPU left out: they are the whole run's)"
+          if travel is not None else "") + "; "
          "F in ρgWd², ΔL in d; SE by batch means over the m load–release cycles of the window; t and p: Welch's "
          "test of the change from the first row of each case (p ≳ 0.05: within the windows' sampling error).", "",
          "| φ0 | law | h/d | study | commit | settings | ⟨F⟩ ± SE | σ_F ± SE | ΔL/d ± SE | m | change of ⟨F⟩ (t; p) "
@@ -489,10 +528,11 @@ def compare_markdown(studies):
             dl = ("—" if r.get("delta_L_d") is None or not oscillates(r) else
                   f"{r['delta_L_d']:.3f}" + (f" ± {se_l:.3f}" if se_l is not None else ""))
             L.append(f"| {key[0]:.4g} | {key[1]} | {key[2]:g} | {tag} | {run_commit(m, r)} | "
-                     f"{sets}; {dt}, {m['distance_d']:g} d | "
+                     f"{sets}; {dt}, {m['distance_d']:g} d" + (f" cut at {travel:g} d" if travel is not None else "") +
+                     " | "
                      f"{r['F_mean']:.4f}" + (f" ± {se_F:.4f}" if se_F is not None else "") +
                      f" | {sig} | {dl} | {_f(cyc if cyc is not None else m_F, 'd')} | {' | '.join(cells)} | "
-                     f"{r.get('iterations', '—')} | {_f(r.get('cpu_s'), '.0f')} |")
+                     f"{_f(r.get('iterations'), 'd')} | {_f(r.get('cpu_s'), '.0f')} |")
     return "\n".join(L) + "\n"
 
 
@@ -735,7 +775,14 @@ def main(argv=None):
                     help="with --replot: a side-by-side table of the runs (phi0, law, h) that the study --tag and "
                          "the studies TAG ... share, each against the first with Welch's t "
                          "(docs/figures/<stem>_compare.md; for variants made with --set)")
+    ap.add_argument("--travel", type=float, default=None, metavar="X",
+                    help="with --compare: cut every run at plate travel X d first and compare over X/2 ... X d, so "
+                         "that runs of different drags share a window (docs/figures/<stem>_compare_to<X>d.md)")
     a = ap.parse_args(argv)
+    if a.travel is not None and not a.compare:
+        ap.error("--travel cuts the runs of a --compare table; give it with --replot --compare")
+    if a.travel is not None and a.travel <= 0:
+        ap.error(f"--travel: a plate travel in d > 0, not {a.travel:g}")
     if (a.merge or a.compare) and not a.replot:
         ap.error("--merge and --compare combine stored studies; give them with --replot")
     if a.jobs < 1:
@@ -804,10 +851,10 @@ def main(argv=None):
                 ap.error(f"--merge {tag}: {exc}")
         if a.compare:
             studies = [(a.tag or "(no tag)", old)] + [(tag, stored_study(ap, study_stem(tag))) for tag in a.compare]
-            text = compare_markdown(studies)
+            text = compare_markdown(studies, a.travel)
             if text is None:
                 ap.error(f"--compare: the studies {', '.join(t for t, _ in studies)} share no run (phi0, law, h)")
-            (FIG / f"{stem}_compare.md").write_text(text)
+            (FIG / f"{stem}_compare{'' if a.travel is None else f'_to{a.travel:g}d'}.md").write_text(text)
             print(text)
             return
         write(stem, old["meta"], old["runs"], old["meta"]["phi0"], with_figure=not old["meta"].get("partial"))
