@@ -189,7 +189,7 @@ def markdown(rows, conv, meta):
         L.append(f"| {r['law']} | {r['phi0']:g} | {r['dt']:g} | {r['h']:g} | {r.get('elements', '—')} | "
                  f"{r.get('plate_dofs', '—')} | {r.get('settle_updates', '—')} | {_remainder(r)} | "
                  f"{r.get('iterations', '—')} | {r['cpu_s']:.0f} | {r['error'] or ''} |")
-    sw = [(r, swing(r)) for r in sorted(rows, key=lambda r: (r["law"], r["phi0"], r["dt"], -r["h"])) if swing(r)]
+    sw = [(r, w) for r in sorted(rows, key=lambda r: (r["law"], r["phi0"], r["dt"], -r["h"])) for w in (swing(r),) if w]
     if sw:
         L += ["", f"The settling's swing: the force over the updates after the first {SWING_FROM}, and the held-pressure "
               "residual ‖T(x) − x‖/‖T(x)‖ over them (csplow.fem.alg2.HeldPressure).", "",
